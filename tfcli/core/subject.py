@@ -1,0 +1,171 @@
+"""Plain data describing one subject, as the loader hands it to the physics (no I/O here).
+
+Everything is in SI units (m, kg, s, rad, N, N·m); conversion from the file units
+(`_deg`, `_mm`, `_cm2`) happens once, in ``tfcli.io``. The loader (``tfcli.io.loader``)
+fills these objects; ``tfcli.core.build`` turns them into a ``LimbModel``.
+
+Frames (DESIGN.md §3, docs/architecture.md): sagittal plane seen from the subject's right,
+x forward, y up. Every point is given in the frame of the segment it is fixed in:
+``pelvis`` (origin at the hip joint centre, x forward, y up in neutral posture),
+``thigh`` (origin at the hip joint centre; the femur axis points down, knee at (0, −l_T)),
+``shank`` (origin at the knee axis, ankle at (0, −l_S)), ``foot`` (origin at the ankle).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SEGMENT_FRAMES = ("pelvis", "thigh", "shank", "foot")
+
+
+@dataclass(frozen=True)
+class PathPoint:
+    """A muscle attachment or via point fixed in a segment frame [m]."""
+
+    segment: str
+    x_m: float
+    y_m: float
+
+
+@dataclass(frozen=True)
+class MuscleGeometry:
+    """One muscle as measured (MRI) or taken from a reference model.
+
+    ``reference_*`` are the normal-limb values (Delp 1990 via gait2392) the fit scales;
+    ``max_isometric_force_N`` is set only where it is known (healthy reference limb).
+    ``hip_action`` says which isometric curve the muscle is fully activated for.
+    """
+
+    name: str
+    points: tuple[PathPoint, ...]
+    pcsa_cm2: float | None
+    transected: bool
+    reference_optimal_fiber_length_m: float
+    reference_tendon_slack_length_m: float
+    hip_action: str  # "flexor" | "extensor" | "none"
+    pennation_at_optimal_rad: float = 0.0
+    max_contraction_velocity_per_s: float = 10.0  # in optimal fibre lengths per second
+    slow_twitch_fraction: float = 0.5
+    max_isometric_force_N: float | None = None
+    force_ratio_group: str | None = None  # muscles split from one (seed 000: iliopsoas → psoas + iliacus)
+
+
+@dataclass(frozen=True)
+class FittedMuscle:
+    """Hill parameters of one muscle after ``tfswing fit`` (or pinned by the user)."""
+
+    name: str
+    max_isometric_force_N: float
+    optimal_fiber_length_m: float
+    tendon_slack_length_m: float
+
+
+@dataclass(frozen=True)
+class Anthropometry:
+    """Who the subject is; ``residual_length_m`` is None for an intact limb."""
+
+    height_m: float
+    mass_kg: float
+    age_years: float | None = None
+    sex: str | None = None
+    side: str = "right"  # the modelled (prosthetic) side, "right" | "left"
+    residual_length_m: float | None = None
+
+
+@dataclass(frozen=True)
+class SegmentOverride:
+    """User values that replace the regression defaults for one segment (None = keep)."""
+
+    mass_kg: float | None = None
+    length_m: float | None = None
+    com_x_m: float | None = None
+    com_y_m: float | None = None
+    inertia_kgm2: float | None = None  # about the centre of mass
+
+
+@dataclass(frozen=True)
+class DeviceSpec:
+    """A prosthetic knee: template name and its parameters (template merged with overrides, SI)."""
+
+    template: str
+    parameters: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Prosthesis:
+    """The prosthesis below the socket: knee device and the shank + foot as one body."""
+
+    device: DeviceSpec
+    friction_Nm: float
+    shank_foot_mass_kg: float
+    shank_length_m: float  # knee axis to the ankle (or the foot sole line)
+    com_x_m: float  # in the shank frame
+    com_y_m: float
+    inertia_kgm2: float  # about the centre of mass
+    toe_x_m: float  # toe point in the shank frame, for clearance
+    toe_y_m: float
+    socket_mass_kg: float = 0.0  # added to the residual thigh segment
+
+
+@dataclass(frozen=True)
+class IsometricCurves:
+    """Dynamometer maxima: hip angle vs maximal flexion and extension moment magnitudes (≥ 0)."""
+
+    hip_angle_rad: np.ndarray
+    flexion_moment_Nm: np.ndarray
+    extension_moment_Nm: np.ndarray
+    knee_angle_rad: float = 0.0
+    file: str = ""
+
+
+@dataclass(frozen=True)
+class MarkerMap:
+    """Which labels in the trial files are the hip, knee and ankle (and optional) markers."""
+
+    hip: str | None = None  # greater trochanter / hip-centre marker
+    knee: str | None = None
+    ankle: str | None = None
+    toe: str | None = None
+    heel: str | None = None
+    pelvis: dict[str, str] = field(default_factory=dict)  # e.g. RASI, LASI, RPSI, LPSI, SACR
+    hip_centre_method: str = "marker"  # "marker" | "harrington2007" | "davis1991"
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One motion-capture trial file and how to read it."""
+
+    path: Path
+    format: str  # "c3d" | "csv" | "trc"
+    events: str = "auto"  # "file" | "forceplate" | "kinematics" | "auto"
+    knee_friction_Nm: float | None = None
+    fastest: bool = False  # walked as fast as possible (min-swing comparison)
+
+
+@dataclass
+class Subject:
+    """Everything one subject folder says, validated and in SI units."""
+
+    id: str
+    folder: Path
+    anthropometry: Anthropometry
+    muscles: list[MuscleGeometry]
+    isometric: IsometricCurves | None
+    trials: list[TrialSpec]
+    markers: MarkerMap
+    prosthesis: Prosthesis | None = None  # None: intact (healthy) limb, 3 segments
+    segment_overrides: dict[str, SegmentOverride] = field(default_factory=dict)
+    fitted_muscles: dict[str, FittedMuscle] = field(default_factory=dict)  # pinned values
+    filter_cutoff_Hz: float = 8.0
+    filter_order: int = 4
+    passive_joint_moments: bool = False
+    settings: dict[str, Any] = field(default_factory=dict)
+    file_hashes: dict[str, str] = field(default_factory=dict)  # relative path -> sha256
+
+    @property
+    def is_amputee(self) -> bool:
+        return self.prosthesis is not None
