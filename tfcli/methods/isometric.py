@@ -75,7 +75,7 @@ def isometric_hip_moments(
             else:
                 tendon = hill.equilibrium_normalized_tendon_force(parameters, activation, lengths[name], 0.0)
                 force = tendon * parameters.max_isometric_force_N
-                state = hill.muscle_state(parameters, activation, lengths[name], 0.0, tendon)
+                state = hill.muscle_state(parameters, activation, lengths[name], 0.0, tendon, normalized_tendon_force_rate=0.0)
             contributions[name] = np.asarray(force) * arms[name]
             if state is not None:
                 fibre[name] = np.asarray(state.normalized_fiber_length) * np.ones_like(hip)
