@@ -56,6 +56,7 @@ def model_muscles(
     fitted: dict[str, FittedMuscle] | None = None,
     rigid_tendon: bool = False,
     exclude: tuple[str, ...] = (),
+    segments=None,
 ) -> list[ModelMuscle]:
     """The subject's muscles with their Hill parameters and paths."""
     chosen = dict(subject.fitted_muscles)
@@ -66,7 +67,8 @@ def model_muscles(
         if geometry.name in exclude:
             continue
         parameters = muscle_parameters(geometry, chosen.get(geometry.name), sigma, rigid_tendon)
-        result.append(ModelMuscle(parameters, MusclePath(tuple(geometry.points)), geometry.slow_twitch_fraction))
+        path = MusclePath.from_segments(geometry.points, segments or [], geometry.name)
+        result.append(ModelMuscle(parameters, path, geometry.slow_twitch_fraction))
     return result
 
 
@@ -114,7 +116,7 @@ def build_model(
     passive_moments = passive.joint_passive_moments if subject.passive_joint_moments else None
     return LimbModel(
         chain=chain,
-        muscles=model_muscles(subject, fitted, rigid_tendon, exclude_muscles),
+        muscles=model_muscles(subject, fitted, rigid_tendon, exclude_muscles, segments),
         device=device,
         base_motion=base_motion or BaseMotion.fixed(),
         passive_moments=passive_moments,
