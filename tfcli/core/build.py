@@ -72,6 +72,17 @@ def model_muscles(
     return result
 
 
+def joint_passive_moments(q) -> list:
+    """Non-muscular joint moments [N·m] per coordinate: Piazza & Delp 1996 eqs 5–6, smooth cut-off."""
+    from tfcli.core import passive
+
+    moments = [passive.piazza_delp_hip_moment_smooth(q[0])]
+    if len(q) > 1:
+        moments.append(passive.piazza_delp_knee_moment_smooth(q[1]))
+    moments += [0.0 * q[j] for j in range(2, len(q))]
+    return moments
+
+
 def build_model(
     subject: Subject,
     fitted: dict[str, FittedMuscle] | None = None,
@@ -113,7 +124,7 @@ def build_model(
     elif "toe_x_m" in subject.settings:
         toe = ("foot", float(subject.settings["toe_x_m"]), float(subject.settings.get("toe_y_m", 0.0)))
 
-    passive_moments = passive.joint_passive_moments if subject.passive_joint_moments else None
+    passive_moments = joint_passive_moments if subject.passive_joint_moments else None
     return LimbModel(
         chain=chain,
         muscles=model_muscles(subject, fitted, rigid_tendon, exclude_muscles, segments),

@@ -262,7 +262,7 @@ class LimbModel:
         parts = {
             "velocity": [-v for v in self.chain.velocity_terms(q, qdot)],
             "gravity": [-v for v in self.chain.gravity_terms(q, base)],
-            "base_motion": [-v for v in self.chain.base_motion_terms(q, base)],
+            "base_motion": [-v for v in self.chain.base_motion_terms(q, qdot, base)],
         }
         parts.update(self.joint_moment_parts(t, x, p))
         return {name: B.solve_linear(mass, vector) for name, vector in parts.items()}
