@@ -1,0 +1,137 @@
+"""A synthetic, noise-free walking limb with known angles, for the trial and kinematics tests.
+
+The model-frame limb (x forward, y up, z to the subject's right, metres): the hip moves
+forward at constant speed with a small vertical oscillation; hip flexion, knee flexion and
+ankle dorsiflexion are smooth periodic functions of the gait phase (shapes like normal
+gait: hip −10…+30°, knee peaks ≈ 15° in stance and ≈ 62° in swing); the knee, ankle,
+heel and toe markers follow from the thigh and shank lengths and a foot whose heel→toe
+line is the foot axis. Pelvis markers are placed so that the Harrington 2007 hip centre
+falls exactly on the hip. Lab-frame conversions cover Y-up/Z-up and ±X/±Y progression.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+THIGH_M = 0.42
+SHANK_M = 0.43
+STRIDE_S = 1.1
+SPEED_M_S = 1.3
+HIP_HEIGHT_M = 0.92
+LATERAL_M = 0.09  # lateral offset of the leg markers (towards the side)
+HEEL_FOOT = (-0.06, -0.05)  # heel and toe in the foot frame (x along the foot axis)
+TOE_FOOT = (0.15, -0.05)
+PELVIC_WIDTH_M = 0.25
+PELVIC_DEPTH_M = 0.16
+
+
+def _bump(phase, centre, width):
+    wrapped = (phase - centre + 0.5) % 1.0 - 0.5
+    return np.exp(-0.5 * (wrapped / width) ** 2)
+
+
+def angles_rad(time_s):
+    """Known hip flexion, knee flexion and ankle dorsiflexion [rad] at ``time_s``."""
+    phase = (np.asarray(time_s, float) / STRIDE_S) % 1.0
+    hip = np.radians(10.0 + 20.0 * np.cos(2 * math.pi * phase))
+    knee = np.radians(3.0 + 12.0 * _bump(phase, 0.15, 0.07) + 59.0 * _bump(phase, 0.74, 0.085))
+    ankle = np.radians(5.0 * np.sin(2 * math.pi * (phase - 0.1)) - 8.0 * _bump(phase, 0.62, 0.05))
+    return hip, knee, ankle
+
+
+def harrington_offset_m(width=PELVIC_WIDTH_M, depth=PELVIC_DEPTH_M):
+    """Harrington 2007 offsets [m] computed here by hand from the published equations (mm)."""
+    x = -0.24 * depth * 1000 - 9.9
+    y = -0.30 * width * 1000 - 10.9
+    z = 0.33 * width * 1000 + 7.3
+    return np.array([x, y, z]) / 1000.0
+
+
+def model_markers(time_s, side_sign=1.0, time_origin_s=0.0):
+    """role → (N, 3) model-frame trajectories of one limb (side_sign +1 right, −1 left).
+
+    The hip is at x = −1.3 m at ``time_origin_s`` (keeps integer C3D storage in range).
+    """
+    t = np.asarray(time_s, float)
+    hip_q, knee_q, ankle_q = angles_rad(t)
+    thigh = hip_q
+    shank = hip_q - knee_q
+    foot = shank + ankle_q
+    lateral = side_sign * LATERAL_M
+    hip = np.stack([SPEED_M_S * (t - time_origin_s) - 1.3, HIP_HEIGHT_M + 0.02 * np.sin(4 * math.pi * t / STRIDE_S), np.full_like(t, lateral)], axis=1)
+    offset = harrington_offset_m()
+    centre = hip * np.array([1.0, 1.0, 0.0]) + np.array([0.0, 0.0, side_sign * offset[2]])
+    trochanter = hip + np.array([0.0, 0.0, side_sign * 0.06])  # lateral to the leg markers
+    knee = hip + THIGH_M * np.stack([np.sin(thigh), -np.cos(thigh), np.zeros_like(t)], axis=1)
+    ankle = knee + SHANK_M * np.stack([np.sin(shank), -np.cos(shank), np.zeros_like(t)], axis=1)
+
+    def in_foot(point):
+        px, py = point
+        return ankle + np.stack([px * np.cos(foot) - py * np.sin(foot), px * np.sin(foot) + py * np.cos(foot), np.zeros_like(t)], axis=1)
+
+    markers = {"hip": trochanter, "knee": knee, "ankle": ankle, "heel": in_foot(HEEL_FOOT), "toe": in_foot(TOE_FOOT)}
+    # untilted pelvis on the midline (z = 0), placed so that origin + offset is the hip centre
+    origin = centre - np.array([offset[0], offset[1], side_sign * offset[2]])
+    half = np.array([0.0, 0.0, PELVIC_WIDTH_M / 2])
+    markers["hip_centre"] = centre
+    markers["RASI" if side_sign > 0 else "LASI"] = origin + side_sign * half
+    markers["LASI" if side_sign > 0 else "RASI"] = origin - side_sign * half
+    markers["SACR"] = origin - np.array([PELVIC_DEPTH_M, 0.0, 0.0])
+    return markers
+
+
+def to_lab(model: np.ndarray, layout: str) -> np.ndarray:
+    """Model-frame (…, 3) points → a lab frame: 'Y+X' (Y up, +X), 'Z+X', 'Z-X', 'Z+Y', 'Z-Y'."""
+    x, y, z = model[..., 0], model[..., 1], model[..., 2]
+    if layout == "Y+X":
+        lab = (x, y, z)
+    elif layout == "Z+X":
+        lab = (x, -z, y)
+    elif layout == "Z-X":
+        lab = (-x, z, y)
+    elif layout == "Z+Y":
+        lab = (z, x, y)
+    elif layout == "Z-Y":
+        lab = (-z, -x, y)
+    else:
+        raise ValueError(layout)
+    return np.stack(lab, axis=-1)
+
+
+def zeni_truth(duration_s=2.6, dense_rate_Hz=20000.0, reference="hip"):
+    """Exact Zeni-2008 event times of the right limb from a dense noise-free sampling.
+
+    Heel strike: maxima of x_heel − x_reference; toe-off: minima of x_toe − x_reference.
+    """
+    t = np.arange(0.0, duration_s, 1.0 / dense_rate_Hz)
+    markers = model_markers(t)
+    ref = markers[reference][:, 0]
+    heel = markers["heel"][:, 0] - ref
+    toe = markers["toe"][:, 0] - ref
+    strikes = [t[i] for i in range(1, len(t) - 1) if heel[i] > heel[i - 1] and heel[i] >= heel[i + 1]]
+    offs = [t[i] for i in range(1, len(t) - 1) if toe[i] < toe[i - 1] and toe[i] <= toe[i + 1]]
+    return offs, strikes
+
+
+RIGHT_LABELS = {"hip": "RGTR", "knee": "RKNE", "ankle": "RANK", "heel": "RHEE", "toe": "RTOE", "RASI": "RASI", "LASI": "LASI", "SACR": "SACR"}
+LEFT_LABELS = {"hip": "LGTR", "knee": "LKNE", "ankle": "LANK", "heel": "LHEE", "toe": "LTOE", "RASI": "RASI", "LASI": "LASI", "SACR": "SACR"}
+
+
+def lab_points(time_s, layout="Z-X", side="right", scale=1000.0, time_origin_s=0.0):
+    """(labels, (N, M, 3) lab points in file units) for one limb and the pelvis (scale 1000 = mm)."""
+    markers = model_markers(time_s, 1.0 if side == "right" else -1.0, time_origin_s)
+    names = RIGHT_LABELS if side == "right" else LEFT_LABELS
+    labels = list(names.values())
+    points = np.stack([to_lab(markers[role], layout) for role in names], axis=1) * scale
+    return labels, points
+
+
+def marker_map_arguments(side="right", method="marker"):
+    """Keyword arguments of MarkerMap for the synthetic labels."""
+    names = RIGHT_LABELS if side == "right" else LEFT_LABELS
+    return dict(
+        hip=names["hip"], knee=names["knee"], ankle=names["ankle"], toe=names["toe"], heel=names["heel"],
+        pelvis={"RASI": "RASI", "LASI": "LASI", "SACR": "SACR"}, hip_centre_method=method,
+    )

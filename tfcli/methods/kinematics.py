@@ -1,0 +1,602 @@
+"""Swing-phase kinematics from sagittal marker trajectories (DESIGN.md §6 "kinematics").
+
+Angles (docs/architecture.md; model frame x forward, y up, counter-clockwise positive):
+
+- thigh absolute angle φ_T = atan2(x_K − x_H, −(y_K − y_H)): the hip→knee axis measured
+  from the downward vertical, positive when the knee is in front of the hip; with the base
+  angle taken as 0 this is the hip flexion angle q_hip (hip flexion from the downward
+  vertical, DESIGN.md §3);
+- shank absolute angle φ_S = atan2(x_A − x_K, −(y_A − y_K)) (knee→ankle axis);
+- knee flexion q_knee = φ_T − φ_S (0 extended, positive flexed), so φ_S = q_hip − q_knee;
+- foot (when a toe marker is present): axis heel→toe (ankle→toe without a heel marker),
+  φ_F = atan2(y_toe − y_heel, x_toe − x_heel); ankle dorsiflexion q_ankle = φ_F − φ_S
+  (0 when the foot axis is perpendicular to the shank; no static-trial offset removed).
+
+Processing: every marker trajectory is low-pass filtered (zero-lag Butterworth, default
+8 Hz, effective 4th order, ``tfcli.methods.filtering``) over each run of valid frames;
+angles are computed from the filtered markers; angular velocities by central differences;
+curves are resampled at ``points`` (default 101) equally spaced instants from toe-off
+(0 %) to heel strike (100 %) by a cubic spline through the frames.
+
+Swing = toe-off → the next heel strike of the modelled side. Events, per
+``TrialSpec.events``:
+
+- ``file``: the trial file's events only;
+- ``forceplate``: vertical force under the modelled foot crossing ``force_threshold_N``
+  (default 20 N) upwards = heel strike, downwards = toe-off (linear interpolation between
+  samples);
+- ``kinematics``: the coordinate-based algorithm of Zeni JA, Richards JG, Higginson JS
+  (2008), Two simple methods for determining gait events during treadmill and overground
+  walking using kinematic data, Gait Posture 27(4):710–714: heel strike at each maximum of
+  (x_heel − x_pelvis), toe-off at each minimum of (x_toe − x_pelvis), x along the
+  progression; pelvis = mean of the mapped pelvis markers (the hip centre when there are
+  none), the ankle marker standing in for a missing heel or toe marker; extrema located to
+  a fraction of a frame by a parabola through the three samples around them;
+- ``auto`` (default): the file's events when they contain a swing of the modelled side;
+  otherwise force-plate events completed by kinematic events (a kinematic event within
+  0.2 s of a force-plate event of the same kind is dropped in favour of the plate).
+
+A swing is used when its duration is plausible (0.15–1.5 s) and the hip, knee and ankle
+markers were measured (or short gaps filled) over the whole of it; otherwise it is
+skipped with the reason (a long gap: which marker, which frames). A trial without any
+usable swing is reported and skipped; only when no trial gives a swing is it an error.
+
+Segment lengths from markers are checked against the subject's height (expected thigh
+0.245·H and shank 0.246·H: Winter DA 2009, Biomechanics and Motor Control of Human
+Movement, 4th ed., segment lengths as fractions of height after Drillis & Contini 1966):
+a ratio outside 0.5–2 (unit confusion) is an error, outside ±35 % a warning.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from tfcli.core import backend as B
+from tfcli.core.subject import Anthropometry
+from tfcli.errors import InputError, Problem
+from tfcli.core.hip_centre import PELVIS_ROLES
+from tfcli.methods.filtering import DEFAULT_CUTOFF_HZ, DEFAULT_ORDER, derivative, filter_finite_runs
+
+if TYPE_CHECKING:  # methods do not import io at run time (imports point cli → methods, io → core)
+    from tfcli.io.trials import Trial
+
+DEFAULT_POINTS = 101
+DEFAULT_FORCE_THRESHOLD_N = 20.0
+DEFAULT_PROMINENCE_M = 0.05
+EVENT_MERGE_WINDOW_S = 0.2
+SWING_DURATION_RANGE_S = (0.15, 1.5)
+THIGH_LENGTH_PER_HEIGHT = 0.245  # Winter 2009 (Drillis & Contini 1966)
+SHANK_LENGTH_PER_HEIGHT = 0.246
+SEGMENT_WARNING_TOLERANCE = 0.35
+SEGMENT_ERROR_RATIO = 2.0
+
+ANGLE_NAMES = ("thigh_angle_rad", "shank_angle_rad", "hip_flexion_rad", "knee_flexion_rad")
+FOOT_NAMES = ("foot_angle_rad", "ankle_dorsiflexion_rad")
+VELOCITY_NAMES = {
+    "thigh_angle_rad": "thigh_velocity_rad_s",
+    "shank_angle_rad": "shank_velocity_rad_s",
+    "hip_flexion_rad": "hip_velocity_rad_s",
+    "knee_flexion_rad": "knee_velocity_rad_s",
+    "foot_angle_rad": "foot_velocity_rad_s",
+    "ankle_dorsiflexion_rad": "ankle_velocity_rad_s",
+}
+
+
+# --------------------------------------------------------------------------- angles
+
+
+def _wrap(angle):
+    """Angle difference wrapped into (−π, π]."""
+    return B.arctan2(B.sin(angle), B.cos(angle))
+
+
+def segment_angle_from_downward(proximal: np.ndarray, distal: np.ndarray):
+    """Absolute angle [rad] of the proximal→distal axis from the downward vertical, CCW +.
+
+    φ = atan2(x_d − x_p, −(y_d − y_p)); (N, 2) arrays in, (N,) out.
+    """
+    return B.arctan2(distal[..., 0] - proximal[..., 0], -(distal[..., 1] - proximal[..., 1]))
+
+
+def foot_angle(back: np.ndarray, toe: np.ndarray):
+    """Foot axis angle [rad] from the forward horizontal, CCW +: atan2(Δy, Δx)."""
+    return B.arctan2(toe[..., 1] - back[..., 1], toe[..., 0] - back[..., 0])
+
+
+def knee_extension_velocity(knee_flexion_velocity):
+    """Knee extension angular velocity [rad/s] = −(knee flexion velocity): the one sign change."""
+    return -1.0 * knee_flexion_velocity
+
+
+def joint_angles(markers: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Segment and joint angles [rad] from sagittal ``hip``, ``knee``, ``ankle`` (+ toe, heel).
+
+    thigh φ_T, shank φ_S, hip flexion = φ_T, knee flexion = φ_T − φ_S; with a toe marker
+    also the foot angle φ_F and ankle dorsiflexion φ_F − φ_S (see the module docstring).
+    """
+    thigh = segment_angle_from_downward(markers["hip"], markers["knee"])
+    shank = segment_angle_from_downward(markers["knee"], markers["ankle"])
+    angles = {
+        "thigh_angle_rad": thigh,
+        "shank_angle_rad": shank,
+        "hip_flexion_rad": thigh,
+        "knee_flexion_rad": _wrap(thigh - shank),
+    }
+    if "toe" in markers:
+        back = markers.get("heel", markers["ankle"])
+        foot = foot_angle(back, markers["toe"])
+        angles["foot_angle_rad"] = foot
+        angles["ankle_dorsiflexion_rad"] = _wrap(foot - shank)
+    return angles
+
+
+# --------------------------------------------------------------------------- events
+
+
+def force_plate_events(force_N: np.ndarray, time_s: np.ndarray, threshold_N: float = DEFAULT_FORCE_THRESHOLD_N) -> list[tuple[str, float]]:
+    """Heel strikes (upward crossings of ``threshold_N``) and toe-offs (downward), linearly interpolated."""
+    force = np.nan_to_num(np.asarray(force_N, float))
+    above = force > threshold_N
+    events = []
+    for i in np.flatnonzero(above[1:] != above[:-1]):
+        f0, f1 = force[i], force[i + 1]
+        fraction = (threshold_N - f0) / (f1 - f0) if f1 != f0 else 0.0
+        time = float(time_s[i] + fraction * (time_s[i + 1] - time_s[i]))
+        events.append(("heel_strike" if above[i + 1] else "toe_off", time))
+    return events
+
+
+def _extremum_times(signal: np.ndarray, time_s: np.ndarray, prominence: float, maxima: bool) -> list[float]:
+    from scipy.signal import find_peaks
+
+    values = signal if maxima else -signal
+    times = []
+    for start, stop in _finite_runs(values):
+        segment = values[start:stop]
+        peaks, _ = find_peaks(segment, prominence=prominence)
+        for p in peaks:
+            i = start + p
+            y0, y1, y2 = values[i - 1], values[i], values[i + 1]
+            curvature = y0 - 2 * y1 + y2
+            shift = 0.5 * (y0 - y2) / curvature if curvature != 0 else 0.0
+            shift = float(np.clip(shift, -0.5, 0.5))
+            step = time_s[i + 1] - time_s[i] if shift > 0 else time_s[i] - time_s[i - 1]
+            times.append(float(time_s[i] + shift * step))
+    return times
+
+
+def _finite_runs(values: np.ndarray) -> list[tuple[int, int]]:
+    finite = np.isfinite(values)
+    padded = np.concatenate([[False], finite, [False]])
+    changes = np.flatnonzero(np.diff(padded.astype(int)))
+    return [(int(a), int(b)) for a, b in zip(changes[::2], changes[1::2])]
+
+
+def kinematic_events(markers: dict[str, np.ndarray], time_s: np.ndarray, prominence_m: float = DEFAULT_PROMINENCE_M) -> tuple[list[tuple[str, float]], list[str]]:
+    """Zeni et al. 2008 coordinate-based events from (filtered) sagittal markers.
+
+    Heel strike: maxima of x_heel − x_pelvis; toe-off: minima of x_toe − x_pelvis
+    (x = progression). Extrema must stand out by ``prominence_m`` (default 5 cm).
+    """
+    notes = []
+    pelvis = [markers[r] for r in PELVIS_ROLES if r in markers]
+    if pelvis:
+        reference = np.mean(np.stack(pelvis), axis=0)
+        name = "pelvis markers"
+    else:
+        reference = markers["hip"]
+        name = "hip centre"
+    heel = markers.get("heel")
+    toe = markers.get("toe")
+    if heel is None:
+        heel = markers["ankle"]
+        notes.append("kinematic heel strike from the ankle marker (no heel marker)")
+    if toe is None:
+        toe = markers["ankle"]
+        notes.append("kinematic toe-off from the ankle marker (no toe marker)")
+    strikes = _extremum_times(heel[:, 0] - reference[:, 0], time_s, prominence_m, maxima=True)
+    offs = _extremum_times(toe[:, 0] - reference[:, 0], time_s, prominence_m, maxima=False)
+    notes.append(f"kinematic events (Zeni et al. 2008, relative to the {name}): {len(offs)} toe-off(s), {len(strikes)} heel strike(s)")
+    events = [("heel_strike", t) for t in strikes] + [("toe_off", t) for t in offs]
+    return sorted(events, key=lambda e: e[1]), notes
+
+
+def merge_events(primary: list[tuple[str, float]], secondary: list[tuple[str, float]], window_s: float = EVENT_MERGE_WINDOW_S) -> list[tuple[str, float, str]]:
+    """Primary events plus secondary events not within ``window_s`` of a primary one of the same kind."""
+    merged = [(label, time, "primary") for label, time in primary]
+    for label, time in secondary:
+        if not any(l == label and abs(t - time) <= window_s for l, t in primary):
+            merged.append((label, time, "secondary"))
+    return sorted(merged, key=lambda e: e[1])
+
+
+def pair_swings(events: list[tuple[str, float]]) -> list[tuple[float, float]]:
+    """(toe-off, heel-strike) pairs: each toe-off with the heel strike that directly follows it."""
+    ordered = sorted(events, key=lambda e: e[1])
+    pairs = []
+    for (label, time), (next_label, next_time) in zip(ordered, ordered[1:]):
+        if label == "toe_off" and next_label == "heel_strike":
+            pairs.append((time, next_time))
+    return pairs
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass(frozen=True)
+class MeanSD:
+    """Mean and sample standard deviation (ddof = 1; NaN for a single value) over swings."""
+
+    mean: float
+    sd: float
+    n: int
+
+    @staticmethod
+    def of(values) -> "MeanSD":
+        """Mean and SD (ddof = 1) of the given numbers."""
+        data = np.asarray(list(values), float)
+        sd = float(np.std(data, ddof=1)) if len(data) > 1 else math.nan
+        return MeanSD(float(np.mean(data)) if len(data) else math.nan, sd, int(len(data)))
+
+
+@dataclass
+class Swing:
+    """One swing of one trial, time-normalised (``curves`` have ``points`` samples, 0–100 %)."""
+
+    trial: str
+    number: int
+    toe_off_s: float
+    heel_strike_s: float
+    event_source: str
+    curves: dict[str, np.ndarray]
+
+    @property
+    def duration_s(self) -> float:
+        return self.heel_strike_s - self.toe_off_s
+
+    @property
+    def peak_knee_flexion_rad(self) -> float:
+        return float(np.max(self.curves["knee_flexion_rad"]))
+
+    @property
+    def max_knee_extension_velocity_rad_s(self) -> float:
+        return float(np.max(knee_extension_velocity(self.curves["knee_velocity_rad_s"])))
+
+
+@dataclass(frozen=True)
+class SegmentLengthCheck:
+    """Marker-based segment length vs the length expected from the subject's height."""
+
+    trial: str
+    segment: str
+    found_m: float
+    expected_m: float
+
+    @property
+    def ratio(self) -> float:
+        return self.found_m / self.expected_m
+
+    @property
+    def is_error(self) -> bool:
+        return not (1.0 / SEGMENT_ERROR_RATIO <= self.ratio <= SEGMENT_ERROR_RATIO)
+
+    @property
+    def is_warning(self) -> bool:
+        return not self.is_error and abs(self.ratio - 1.0) > SEGMENT_WARNING_TOLERANCE
+
+    def message(self) -> str:
+        return (f"{self.segment} length {self.found_m:.3g} m from markers vs {self.expected_m:.3g} m expected "
+                f"from the height (ratio {self.ratio:.3g})")
+
+
+@dataclass
+class SwingKinematics:
+    """Swing kinematics over trials: per-swing curves, mean ± SD, initial/terminal values."""
+
+    side: str
+    cutoff_Hz: float
+    order: int
+    phase_percent: np.ndarray
+    swings: list[Swing]
+    mean: dict[str, np.ndarray]
+    sd: dict[str, np.ndarray]
+    duration_s: MeanSD
+    initial: dict[str, MeanSD]
+    terminal: dict[str, MeanSD]
+    peak_knee_flexion_rad: MeanSD
+    max_knee_extension_velocity_rad_s: MeanSD
+    max_knee_extension_velocity_overall_rad_s: float
+    trials_used: list[str]
+    trials_skipped: list[tuple[str, str]]
+    swings_skipped: list[tuple[str, str]]
+    segment_lengths: list[SegmentLengthCheck]
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """Time from toe-off [s] of the mean swing (phase × mean duration)."""
+        return self.phase_percent / 100.0 * self.duration_s.mean
+
+    @property
+    def base_trajectory(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(time_s, x_m, y_m) of the mean hip (base) path relative to its toe-off position."""
+        return self.time_s, self.mean["base_x_m"], self.mean["base_y_m"]
+
+    def table(self) -> dict[str, np.ndarray]:
+        """Columns of the mean ± SD swing (SI units named in the column), for kinematics.csv."""
+        columns = {"phase_percent": self.phase_percent, "time_s": self.time_s}
+        for name in self.mean:
+            columns[f"{name}_mean"] = self.mean[name]
+            columns[f"{name}_sd"] = self.sd[name]
+        return columns
+
+    def summary(self) -> dict:
+        """Plain-Python scalars for kinematics.yaml (SI units in the key names)."""
+        def pair(value: MeanSD) -> dict:
+            return {"mean": value.mean, "sd": value.sd, "n": value.n}
+
+        return {
+            "side": self.side,
+            "filter": {"type": "zero-lag Butterworth", "cutoff_Hz": self.cutoff_Hz, "order_effective": self.order},
+            "swing_duration_s": pair(self.duration_s),
+            "initial": {name: pair(value) for name, value in self.initial.items()},
+            "terminal": {name: pair(value) for name, value in self.terminal.items()},
+            "peak_knee_flexion_rad": pair(self.peak_knee_flexion_rad),
+            "max_knee_extension_velocity_rad_s": pair(self.max_knee_extension_velocity_rad_s),
+            "max_knee_extension_velocity_overall_rad_s": self.max_knee_extension_velocity_overall_rad_s,
+            "swings": [
+                {"trial": s.trial, "number": s.number, "toe_off_s": s.toe_off_s, "heel_strike_s": s.heel_strike_s,
+                 "duration_s": s.duration_s, "event_source": s.event_source}
+                for s in self.swings
+            ],
+            "trials_used": list(self.trials_used),
+            "trials_skipped": [{"trial": t, "reason": r} for t, r in self.trials_skipped],
+            "swings_skipped": [{"trial": t, "reason": r} for t, r in self.swings_skipped],
+            "segment_lengths": [
+                {"trial": c.trial, "segment": c.segment, "found_m": c.found_m, "expected_m": c.expected_m}
+                for c in self.segment_lengths
+            ],
+            "notes": list(self.notes),
+        }
+
+
+# --------------------------------------------------------------------------- segment check
+
+
+def segment_length_checks(trials: list[Trial], anthropometry: Anthropometry) -> list[SegmentLengthCheck]:
+    """Median 3-D thigh (hip centre–knee) and shank (knee–ankle) lengths vs height fractions."""
+    checks = []
+    for trial in trials:
+        for segment, (a, b), fraction in (
+            ("thigh", ("hip", "knee"), THIGH_LENGTH_PER_HEIGHT),
+            ("shank", ("knee", "ankle"), SHANK_LENGTH_PER_HEIGHT),
+        ):
+            length = np.linalg.norm(trial.markers_3d[a] - trial.markers_3d[b], axis=1)
+            if np.any(np.isfinite(length)):
+                checks.append(SegmentLengthCheck(trial.name, segment, float(np.median(length[np.isfinite(length)])), fraction * anthropometry.height_m))
+    return checks
+
+
+def segment_length_problems(trials: list[Trial], anthropometry: Anthropometry) -> list[Problem]:
+    """Problems for segment lengths off by more than a factor 2 (e.g. mm/m confusion)."""
+    by_name = {t.name: t for t in trials}
+    problems = []
+    for check in segment_length_checks(trials, anthropometry):
+        if check.is_error:
+            problems.append(Problem(
+                str(by_name[check.trial].path), f"{check.segment} length (markers {by_name[check.trial].labels.get('knee', '')!r})",
+                f"{check.found_m:.4g} m", f"about {check.expected_m:.3g} m for a height of {anthropometry.height_m:g} m "
+                f"({THIGH_LENGTH_PER_HEIGHT if check.segment == 'thigh' else SHANK_LENGTH_PER_HEIGHT} × height, Winter 2009) — "
+                "check the units of the trial and of height_m", "segment length plausibility",
+            ))
+    return problems
+
+
+# --------------------------------------------------------------------------- per trial
+
+
+def _filtered_markers(trial: Trial, cutoff_Hz: float, order: int) -> dict[str, np.ndarray]:
+    return {role: filter_finite_runs(xy, trial.rate_Hz, cutoff_Hz, order) for role, xy in trial.markers.items()}
+
+
+def _events_for(trial: Trial, filtered: dict[str, np.ndarray], force_threshold_N: float, prominence_m: float) -> tuple[list[tuple[str, float]], str, list[str]]:
+    """Events of the modelled side and their source, following ``trial.events_mode``."""
+    mode = trial.events_mode
+    notes: list[str] = []
+    if mode in ("file", "auto") and trial.events:
+        if pair_swings(trial.events) or mode == "file":
+            return list(trial.events), "file", notes
+        notes.append("the file's events contain no toe-off → heel-strike pair; trying other sources")
+    if mode == "file":
+        return [], "file", notes + ["no events of this side in the file"]
+    plate: list[tuple[str, float]] = []
+    if mode in ("forceplate", "auto") and trial.vertical_force_N is not None:
+        plate = force_plate_events(trial.vertical_force_N, trial.force_time_s, force_threshold_N)
+        notes.append(f"{len(plate)} force-plate event(s) (threshold {force_threshold_N:g} N)")
+    elif mode == "forceplate":
+        notes.append("no force plate under the modelled foot")
+    if mode == "forceplate":
+        return plate, "forceplate", notes
+    kinematic, kinematic_notes = kinematic_events(filtered, trial.time_s, prominence_m)
+    notes += kinematic_notes
+    if mode == "kinematics" or not plate:
+        return kinematic, "kinematics", notes
+    merged = merge_events(plate, kinematic)
+    return [(label, time) for label, time, _ in merged], "forceplate+kinematics", notes
+
+
+def _gap_reason(trial: Trial, toe_off: float, heel_strike: float) -> str | None:
+    inside = (trial.time_s >= toe_off - 0.5 / trial.rate_Hz) & (trial.time_s <= heel_strike + 0.5 / trial.rate_Hz)
+    # a computed hip centre is missing where a pelvis marker is: name that marker
+    hip_sources = ["hip"] if trial.hip_centre_method == "marker" else [r for r in PELVIS_ROLES if r in trial.missing]
+    for role in hip_sources + ["knee", "ankle"]:
+        bad = trial.missing[role] & inside
+        if bad.any():
+            indices = np.flatnonzero(bad)
+            first, last = trial.frame_number(indices[0]), trial.frame_number(indices[-1])
+            return (f"marker {role} ({trial.labels.get(role, role)!r}) missing in frames {first}–{last} "
+                    f"({len(indices)} frames) inside the swing {toe_off:.3f}–{heel_strike:.3f} s; "
+                    f"gaps longer than {trial.max_gap_s:g} s are not filled")
+    return None
+
+
+def _resample(values: np.ndarray, time_s: np.ndarray, at_s: np.ndarray) -> np.ndarray | None:
+    """Cubic-spline value of a sampled curve at ``at_s`` using the finite frames around them."""
+    from scipy.interpolate import CubicSpline
+
+    lo = max(0, int(np.searchsorted(time_s, at_s[0])) - 3)
+    hi = min(len(time_s), int(np.searchsorted(time_s, at_s[-1])) + 3)
+    window_t, window_v = time_s[lo:hi], values[lo:hi]
+    if len(window_t) < 4 or not np.all(np.isfinite(window_v)) or at_s[0] < window_t[0] or at_s[-1] > window_t[-1]:
+        return None
+    return CubicSpline(window_t, window_v)(at_s)
+
+
+def trial_swings(
+    trial: Trial,
+    *,
+    cutoff_Hz: float = DEFAULT_CUTOFF_HZ,
+    order: int = DEFAULT_ORDER,
+    points: int = DEFAULT_POINTS,
+    force_threshold_N: float = DEFAULT_FORCE_THRESHOLD_N,
+    prominence_m: float = DEFAULT_PROMINENCE_M,
+) -> tuple[list[Swing], list[str], list[str]]:
+    """Usable swings of one trial, reasons for swings skipped, and notes."""
+    filtered = _filtered_markers(trial, cutoff_Hz, order)
+    angles = joint_angles(filtered)
+    velocities = {VELOCITY_NAMES[name]: derivative(values, trial.time_s) for name, values in angles.items()}
+    base = filtered["hip"]
+    curves_source = dict(angles)
+    curves_source.update(velocities)
+    curves_source["base_vx_m_s"] = derivative(base[:, 0], trial.time_s)
+    curves_source["base_vy_m_s"] = derivative(base[:, 1], trial.time_s)
+
+    events, source, notes = _events_for(trial, filtered, force_threshold_N, prominence_m)
+    pairs = pair_swings(events)
+    swings: list[Swing] = []
+    skipped: list[str] = []
+    if not pairs:
+        skipped.append(f"no swing (toe-off followed by heel strike) of the {trial.side} side found from {source} events")
+        return swings, skipped, notes
+    low, high = SWING_DURATION_RANGE_S
+    phase = np.linspace(0.0, 1.0, points)
+    for number, (toe_off, heel_strike) in enumerate(pairs, start=1):
+        duration = heel_strike - toe_off
+        label = f"swing {number} ({toe_off:.3f}–{heel_strike:.3f} s)"
+        if not low <= duration <= high:
+            skipped.append(f"{label}: duration {duration:.3f} s outside the plausible {low}–{high} s")
+            continue
+        if toe_off < trial.time_s[0] or heel_strike > trial.time_s[-1]:
+            skipped.append(f"{label}: outside the recorded frames")
+            continue
+        gap = _gap_reason(trial, toe_off, heel_strike)
+        if gap:
+            skipped.append(f"{label}: {gap}")
+            continue
+        at = toe_off + phase * duration
+        curves: dict[str, np.ndarray] = {}
+        failed = None
+        for name, values in curves_source.items():
+            resampled = _resample(values, trial.time_s, at)
+            if resampled is None:
+                if name.startswith(("foot_", "ankle_")):
+                    continue
+                failed = name
+                break
+            curves[name] = resampled
+        if failed:
+            skipped.append(f"{label}: {failed} not available over the whole swing (markers too short to filter)")
+            continue
+        hip_x = _resample(base[:, 0], trial.time_s, at)
+        hip_y = _resample(base[:, 1], trial.time_s, at)
+        curves["base_x_m"] = hip_x - hip_x[0]
+        curves["base_y_m"] = hip_y - hip_y[0]
+        swings.append(Swing(trial.name, number, float(toe_off), float(heel_strike), source, curves))
+    return swings, skipped, notes
+
+
+# --------------------------------------------------------------------------- over trials
+
+
+def swing_kinematics(
+    trials: list[Trial],
+    anthropometry: Anthropometry,
+    *,
+    cutoff_Hz: float = DEFAULT_CUTOFF_HZ,
+    order: int = DEFAULT_ORDER,
+    points: int = DEFAULT_POINTS,
+    force_threshold_N: float = DEFAULT_FORCE_THRESHOLD_N,
+    prominence_m: float = DEFAULT_PROMINENCE_M,
+) -> SwingKinematics:
+    """Time-normalised swing kinematics over trials (mean ± SD), with initial/terminal values.
+
+    Raises InputError when segment lengths contradict the height (factor > 2) or when no
+    trial yields a usable swing (listing every trial's reason).
+    """
+    if not trials:
+        raise InputError(Problem("", "trials", "no trial", "at least one motion-capture trial", "required"))
+    problems = segment_length_problems(trials, anthropometry)
+    if problems:
+        raise InputError(problems)
+    checks = segment_length_checks(trials, anthropometry)
+    notes = [f"warning: {c.trial}: {c.message()}" for c in checks if c.is_warning]
+    sides = {t.side for t in trials}
+    if len(sides) > 1:
+        raise InputError(Problem("", "trials", f"sides {sorted(sides)}", "one side for every trial", "side"))
+    swings: list[Swing] = []
+    used: list[str] = []
+    trials_skipped: list[tuple[str, str]] = []
+    swings_skipped: list[tuple[str, str]] = []
+    for trial in trials:
+        found, skipped, trial_notes = trial_swings(
+            trial, cutoff_Hz=cutoff_Hz, order=order, points=points,
+            force_threshold_N=force_threshold_N, prominence_m=prominence_m,
+        )
+        notes += [f"{trial.name}: {n}" for n in trial_notes]
+        swings_skipped += [(trial.name, reason) for reason in skipped]
+        if found:
+            swings += found
+            used.append(trial.name)
+        else:
+            trials_skipped.append((trial.name, "; ".join(skipped)))
+    if not swings:
+        by_name = {t.name: t for t in trials}
+        raise InputError([
+            Problem(str(by_name[name].path), "swing", reason, "at least one toe-off → heel-strike swing with the markers measured", "no usable swing")
+            for name, reason in trials_skipped
+        ])
+    names = [n for n in swings[0].curves if all(n in s.curves for s in swings)]
+    dropped = sorted({n for s in swings for n in s.curves} - set(names))
+    if dropped:
+        notes.append(f"curves not available in every swing, left out of the mean: {', '.join(dropped)}")
+    stack = {n: np.stack([s.curves[n] for s in swings]) for n in names}
+    mean = {n: v.mean(axis=0) for n, v in stack.items()}
+    sd = {n: (v.std(axis=0, ddof=1) if len(swings) > 1 else np.full(points, np.nan)) for n, v in stack.items()}
+    if len(swings) == 1:
+        notes.append("one swing only: standard deviations are undefined (NaN)")
+    state_names = [n for n in names if n not in ("base_x_m", "base_y_m")]  # those start at 0 by construction
+    extension = [s.max_knee_extension_velocity_rad_s for s in swings]
+    return SwingKinematics(
+        side=trials[0].side,
+        cutoff_Hz=cutoff_Hz,
+        order=order,
+        phase_percent=np.linspace(0.0, 100.0, points),
+        swings=swings,
+        mean=mean,
+        sd=sd,
+        duration_s=MeanSD.of(s.duration_s for s in swings),
+        initial={n: MeanSD.of(stack[n][:, 0]) for n in state_names},
+        terminal={n: MeanSD.of(stack[n][:, -1]) for n in state_names},
+        peak_knee_flexion_rad=MeanSD.of(s.peak_knee_flexion_rad for s in swings),
+        max_knee_extension_velocity_rad_s=MeanSD.of(extension),
+        max_knee_extension_velocity_overall_rad_s=float(np.max(extension)),
+        trials_used=used,
+        trials_skipped=trials_skipped,
+        swings_skipped=swings_skipped,
+        segment_lengths=checks,
+        notes=notes,
+    )
