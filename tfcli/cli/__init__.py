@@ -20,6 +20,7 @@ from tfcli.errors import ComputationError, InputError
 COMMANDS: dict[str, tuple[str, str, str]] = {
     "new": ("new", "new", "Scaffold a subject folder from templates/."),
     "check": ("check", "check", "Validate subject folders; list every problem."),
+    "fit": ("fit", "fit", "Fit residual-limb Hill parameters to isometric hip moment curves."),
 }
 
 
@@ -60,7 +61,8 @@ def main(argv: list[str] | None = None) -> None:
     args = sys.argv[1:] if argv is None else argv
     debug = "--debug" in args
     try:
-        cli.main(args=args, prog_name="tfswing", standalone_mode=False)
+        code = cli.main(args=args, prog_name="tfswing", standalone_mode=False)
+        sys.exit(code if isinstance(code, int) else 0)
     except click.exceptions.Exit as exit_:
         sys.exit(exit_.exit_code)
     except click.exceptions.Abort:
