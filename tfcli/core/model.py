@@ -28,7 +28,7 @@ from tfcli.core import backend as B
 from tfcli.core import activation as activation_dynamics
 from tfcli.core import muscle as hill
 from tfcli.core.chain import BaseMotion, PlanarChain
-from tfcli.core.paths import MusclePath, lengthening_velocity, moment_arms, path_length
+from tfcli.core.paths import MusclePath, moment_arms, path_length
 
 COORDINATE_NAMES = ("hip", "knee", "ankle")
 KNEE = 1
@@ -141,21 +141,21 @@ class LimbModel:
 
     # ------------------------------------------------------------------ muscles
     def musculotendon_kinematics(self, q, qdot):
-        """Per muscle: (length [m], lengthening velocity [m/s], moment arms [m] per coordinate)."""
+        """Per muscle: (length [m], lengthening velocity [m/s], moment arms [m] per coordinate).
+
+        v_MT = −Σ_j r_j q̇_j, from the same moment arms (computed once per call).
+        """
         result = []
         for muscle in self.muscles:
-            result.append(
-                (
-                    path_length(muscle.path, q),
-                    lengthening_velocity(muscle.path, q, qdot),
-                    moment_arms(muscle.path, q),
-                )
-            )
+            arms = moment_arms(muscle.path, q)
+            velocity = -sum(arms[j] * qdot[j] for j in range(len(arms)))
+            result.append((path_length(muscle.path, q), velocity, arms))
         return result
 
-    def muscle_forces(self, q, qdot, activation, tendon_force):
+    def muscle_forces(self, q, qdot, activation, tendon_force, kinematics=None):
         """Tendon force [N] of every muscle (elastic: f̃_T·F0; rigid: from a, l_MT, v_MT)."""
-        kinematics = self.musculotendon_kinematics(q, qdot)
+        if kinematics is None:
+            kinematics = self.musculotendon_kinematics(q, qdot)
         forces = []
         elastic = {index: k for k, index in enumerate(self.elastic_indices)}
         for i, muscle in enumerate(self.muscles):
@@ -174,12 +174,12 @@ class LimbModel:
             return 0.0
         return self.device.knee_moment(q[KNEE], qdot[KNEE], device_states, friction_Nm)
 
-    def joint_moment_parts(self, t, x, p) -> dict[str, list]:
+    def joint_moment_parts(self, t, x, p, kinematics=None) -> dict[str, list]:
         """Applied joint moments by source: one list (per coordinate) per muscle, device, passive."""
         blocks = self.split_state(x)
         q, qdot = blocks["q"], blocks["qdot"]
         friction = p[0] if p is not None and len(p) else self.default_friction_Nm
-        forces, kinematics = self.muscle_forces(q, qdot, blocks["activation"], blocks["tendon_force"])
+        forces, kinematics = self.muscle_forces(q, qdot, blocks["activation"], blocks["tendon_force"], kinematics)
         n = self.coordinate_count
         parts: dict[str, list] = {}
         for muscle, force, (_, _, arms) in zip(self.muscles, forces, kinematics):
@@ -192,9 +192,9 @@ class LimbModel:
         parts["passive"] = list(self.passive_moments(q)) if self.passive_moments is not None else list(zero)
         return parts
 
-    def applied_moments(self, t, x, p) -> list:
+    def applied_moments(self, t, x, p, kinematics=None) -> list:
         """Sum of all applied joint moments [N·m] per coordinate."""
-        parts = self.joint_moment_parts(t, x, p)
+        parts = self.joint_moment_parts(t, x, p, kinematics)
         n = self.coordinate_count
         return [sum(part[j] for part in parts.values()) for j in range(n)]
 
@@ -204,18 +204,18 @@ class LimbModel:
         q, qdot = blocks["q"], blocks["qdot"]
         friction = p[0] if p is not None and len(p) else self.default_friction_Nm
         base = self.base_motion.state(t)
-        tau = self.applied_moments(t, x, p)
+        kinematics = self.musculotendon_kinematics(q, qdot)
+        tau = self.applied_moments(t, x, p, kinematics)
         qddot = self.chain.forward_dynamics(q, qdot, tau, base)
         activation_rates = [self.activation.derivative(u[i], blocks["activation"][i]) for i in range(len(self.muscles))]
         device_rates = []
         if self.device is not None and self.coordinate_count >= 2:
             device_rates = list(self.device.state_derivative(q[KNEE], qdot[KNEE], blocks["device"], friction))
-        return blocks, qddot, activation_rates, device_rates
+        return blocks, qddot, activation_rates, device_rates, kinematics
 
     def derivatives(self, t, x, u, p=None) -> list:
         """Explicit ODE right-hand side dx/dt (list, backend-generic)."""
-        blocks, qddot, activation_rates, device_rates = self._common_derivatives(t, x, u, p)
-        kinematics = self.musculotendon_kinematics(blocks["q"], blocks["qdot"])
+        blocks, qddot, activation_rates, device_rates, kinematics = self._common_derivatives(t, x, u, p)
         tendon_rates = []
         for k, i in enumerate(self.elastic_indices):
             length, velocity, _ = kinematics[i]
@@ -232,8 +232,7 @@ class LimbModel:
         The collocation layer treats ``tendon_force_rates`` as controls and constrains the
         residuals (one per elastic muscle, normalised by F0) to zero (De Groote 2016).
         """
-        blocks, qddot, activation_rates, device_rates = self._common_derivatives(t, x, u, p)
-        kinematics = self.musculotendon_kinematics(blocks["q"], blocks["qdot"])
+        blocks, qddot, activation_rates, device_rates, kinematics = self._common_derivatives(t, x, u, p)
         residuals = []
         for k, i in enumerate(self.elastic_indices):
             length, velocity, _ = kinematics[i]
