@@ -20,7 +20,12 @@ from tfcli.errors import ComputationError, InputError
 COMMANDS: dict[str, tuple[str, str, str]] = {
     "new": ("new", "new", "Scaffold a subject folder from templates/."),
     "check": ("check", "check", "Validate subject folders; list every problem."),
+    "describe": ("describe", "describe", "Print the subject's model: segments, muscles, device, state layout."),
+    "simulate": ("simulate", "simulate", "Forward-simulate the swing with excitation patterns."),
+    "analyse": ("analyse", "analyse", "What-if analyses: sweep, factorial, induced accelerations."),
     "fit": ("fit", "fit", "Fit residual-limb Hill parameters to isometric hip moment curves."),
+    "kinematics": ("kinematics", "kinematics", "Swing kinematics from motion capture: mean ± SD, initial/terminal conditions."),
+    "inverse": ("inverse", "inverse", "Inverse dynamics, static optimisation, joint and muscle work."),
 }
 
 

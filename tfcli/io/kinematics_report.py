@@ -1,0 +1,148 @@
+"""Reports of ``tfswing kinematics``: kinematics.csv, kinematics.yaml, kinematics.png (atomic writes).
+
+- ``kinematics.csv``: the time-normalised mean ± SD swing, one row per phase point
+  (``phase_percent``, ``time_s`` of the mean swing, then ``<curve>_mean`` and
+  ``<curve>_sd`` for every curve in SI units, plus ``_deg`` / ``_deg_s`` copies of the
+  angles and angular velocities for reading);
+- ``kinematics.yaml``: tfswing version, input hashes, settings, side, filter, swing
+  duration, initial and terminal angles and velocities (mean, SD, n; rad and deg),
+  peak knee flexion, maximal knee extension velocity, every swing used, trials and swings
+  skipped with the reason, marker-based segment lengths, notes, and (from the command) the
+  seed 001 Table 2 toe-off conditions beside the measured ones;
+- ``kinematics.png``: hip, knee (and ankle) angles and velocities over the swing, every
+  swing thin, the mean thick with a ±1 SD band.
+"""
+
+from __future__ import annotations
+
+import datetime
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tfcli import __version__
+from tfcli.io.writers import write_csv, write_figure, write_yaml
+
+CSV_NAME = "kinematics.csv"
+YAML_NAME = "kinematics.yaml"
+FIGURE_NAME = "kinematics.png"
+
+
+def _degrees_name(name: str) -> str | None:
+    if name.endswith("_rad"):
+        return name[: -len("_rad")] + "_deg"
+    if name.endswith("_rad_s"):
+        return name[: -len("_rad_s")] + "_deg_s"
+    return None
+
+
+def kinematics_table(kinematics) -> dict[str, np.ndarray]:
+    """Columns of kinematics.csv (SI columns, then degree copies of the angular ones)."""
+    table = dict(kinematics.table())
+    for name in list(kinematics.mean):
+        degrees = _degrees_name(name)
+        if degrees is None:
+            continue
+        table[f"{degrees}_mean"] = np.degrees(kinematics.mean[name])
+        table[f"{degrees}_sd"] = np.degrees(kinematics.sd[name])
+    return table
+
+
+def _with_degrees(block: dict[str, Any]) -> dict[str, Any]:
+    """{name: {mean, sd, n}} → the same plus a degree entry for angular quantities."""
+    result = {}
+    for name, value in block.items():
+        result[name] = value
+        degrees = _degrees_name(name)
+        if degrees is not None and isinstance(value, dict):
+            result[degrees] = {"mean": math.degrees(value["mean"]), "sd": math.degrees(value["sd"]), "n": value["n"]}
+    return result
+
+
+def header(command: str, subject, settings: dict[str, Any]) -> dict[str, Any]:
+    """What every tfswing YAML report starts with: version, command, subject, inputs, settings."""
+    return {
+        "tfswing_version": __version__,
+        "command": command,
+        "generated_at": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "subject": subject.id,
+        "side": subject.anthropometry.side,
+        "inputs_sha256": dict(subject.file_hashes),
+        "settings": dict(settings),
+    }
+
+
+def kinematics_document(subject, kinematics, settings: dict[str, Any], extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The content of kinematics.yaml (``extra``: further blocks, appended)."""
+    summary = kinematics.summary()
+    document = header("kinematics", subject, settings)
+    document["side_used"] = f"{summary['side']} (left-side data mirrored into the right-side frame)" if summary["side"] == "left" else summary["side"]
+    document["filter"] = summary["filter"]
+    document["swing_duration_s"] = summary["swing_duration_s"]
+    document["initial"] = _with_degrees(summary["initial"])
+    document["terminal"] = _with_degrees(summary["terminal"])
+    peak = summary["peak_knee_flexion_rad"]
+    document["peak_knee_flexion_rad"] = peak
+    document["peak_knee_flexion_deg"] = {"mean": math.degrees(peak["mean"]), "sd": math.degrees(peak["sd"]), "n": peak["n"]}
+    extension = summary["max_knee_extension_velocity_rad_s"]
+    document["max_knee_extension_velocity_rad_s"] = extension
+    document["max_knee_extension_velocity_deg_s"] = {"mean": math.degrees(extension["mean"]), "sd": math.degrees(extension["sd"]), "n": extension["n"]}
+    document["max_knee_extension_velocity_overall_rad_s"] = summary["max_knee_extension_velocity_overall_rad_s"]
+    for key in ("swings", "trials_used", "trials_skipped", "swings_skipped", "segment_lengths", "notes"):
+        document[key] = summary[key]
+    document.update(extra or {})
+    return document
+
+
+def _coordinates(kinematics) -> list[tuple[str, str, str]]:
+    coordinates = [("hip flexion", "hip_flexion_rad", "hip_velocity_rad_s"), ("knee flexion", "knee_flexion_rad", "knee_velocity_rad_s")]
+    if "ankle_dorsiflexion_rad" in kinematics.mean:
+        coordinates.append(("ankle dorsiflexion", "ankle_dorsiflexion_rad", "ankle_velocity_rad_s"))
+    return coordinates
+
+
+def kinematics_figure(kinematics, title: str = ""):
+    """Angles (top) and angular velocities (bottom) per coordinate: swings thin, mean ± SD thick."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    coordinates = _coordinates(kinematics)
+    figure, axes = plt.subplots(2, len(coordinates), figsize=(4.2 * len(coordinates), 6.0), squeeze=False, sharex=True)
+    phase = kinematics.phase_percent
+    for column, (label, angle, velocity) in enumerate(coordinates):
+        for row, (name, unit) in enumerate(((angle, "deg"), (velocity, "deg/s"))):
+            axis = axes[row][column]
+            for swing in kinematics.swings:
+                if name in swing.curves:
+                    axis.plot(phase, np.degrees(swing.curves[name]), color="0.6", linewidth=0.8)
+            if name in kinematics.mean:
+                mean, sd = np.degrees(kinematics.mean[name]), np.degrees(kinematics.sd[name])
+                if np.all(np.isfinite(sd)):
+                    axis.fill_between(phase, mean - sd, mean + sd, color="tab:blue", alpha=0.2, linewidth=0)
+                axis.plot(phase, mean, color="tab:blue", linewidth=2.0, label="mean ± SD")
+            axis.set_ylabel(f"{label} [{unit}]" if row == 0 else f"{label} velocity [{unit}]")
+            axis.grid(True, alpha=0.3)
+            if row == 1:
+                axis.set_xlabel("swing [% toe-off → heel strike]")
+    axes[0][0].legend(loc="best", fontsize="small")
+    count = len(kinematics.swings)
+    figure.suptitle(title or f"swing kinematics: {count} swing{'s' if count != 1 else ''}, "
+                    f"duration {kinematics.duration_s.mean:.3f} s")
+    figure.subplots_adjust(left=0.08, right=0.98, bottom=0.09, top=0.92, wspace=0.3, hspace=0.1)
+    return figure
+
+
+def write_kinematics_report(folder: Path | str, subject, kinematics, settings: dict[str, Any],
+                            extra: dict[str, Any] | None = None) -> list[Path]:
+    """Write kinematics.csv, kinematics.yaml and kinematics.png into ``folder`` (atomically)."""
+    folder = Path(folder)
+    paths = [
+        write_csv(folder / CSV_NAME, kinematics_table(kinematics)),
+        write_yaml(folder / YAML_NAME, kinematics_document(subject, kinematics, settings, extra)),
+        write_figure(folder / FIGURE_NAME, kinematics_figure(kinematics, f"{subject.id}: swing kinematics")),
+    ]
+    return paths
