@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "fit": ("fit", "fit", "Fit residual-limb Hill parameters to isometric hip moment curves."),
     "kinematics": ("kinematics", "kinematics", "Swing kinematics from motion capture: mean ± SD, initial/terminal conditions."),
     "inverse": ("inverse", "inverse", "Inverse dynamics, static optimisation, joint and muscle work."),
+    "batch": ("batch", "batch", "The whole pipeline over a folder of subjects (parallel, resumable)."),
 }
 
 
