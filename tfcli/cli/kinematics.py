@@ -21,15 +21,25 @@ from tfcli.errors import InputError, Problem
 DEFAULT_POINTS = 101
 
 
-def read_trials(subject) -> list:
-    """Every trial of the subject in the model frame (``tfcli.io.trials.read_trial``)."""
+def selected_trials(subject, fastest: bool = False) -> list:
+    """The trial specs of one walking condition: normal-speed trials, or those marked ``fastest``.
+
+    Normal-speed kinematics (the optimal-control targets) must not be averaged with the
+    walk-as-fast-as-possible trials; when every trial is marked fastest, all are used.
+    """
+    chosen = [spec for spec in subject.trials if bool(spec.fastest) == fastest]
+    return chosen if chosen or fastest else list(subject.trials)
+
+
+def read_trials(subject, fastest: bool = False) -> list:
+    """The subject's trials of one condition in the model frame (``tfcli.io.trials.read_trial``)."""
     from tfcli.io.trials import read_trial
 
     if not subject.trials:
         raise InputError(Problem(str(subject.folder / "subject.yaml"), "files.trials", "no trials",
                                  "at least one motion-capture trial", "required"))
     trials, problems = [], []
-    for spec in subject.trials:
+    for spec in selected_trials(subject, fastest):
         try:
             trials.append(read_trial(spec, subject.markers, subject.anthropometry.side))
         except InputError as error:
@@ -39,11 +49,11 @@ def read_trials(subject) -> list:
     return trials
 
 
-def measured_kinematics(subject, points: int = DEFAULT_POINTS):
-    """Swing kinematics of the subject's trials with the subject's filter settings."""
+def measured_kinematics(subject, points: int = DEFAULT_POINTS, fastest: bool = False):
+    """Swing kinematics of the subject's normal (or fastest) trials with the subject's filter settings."""
     from tfcli.methods.kinematics import swing_kinematics
 
-    return swing_kinematics(read_trials(subject), subject.anthropometry, cutoff_Hz=subject.filter_cutoff_Hz,
+    return swing_kinematics(read_trials(subject, fastest), subject.anthropometry, cutoff_Hz=subject.filter_cutoff_Hz,
                             order=subject.filter_order, points=points)
 
 
@@ -51,7 +61,9 @@ def settings_of(subject, points: int) -> dict:
     """The settings recorded in kinematics.yaml."""
     return {"filter_cutoff_Hz": subject.filter_cutoff_Hz, "filter_order": subject.filter_order, "points": points,
             "trials": [str(spec.path.relative_to(subject.folder)) if spec.path.is_relative_to(subject.folder) else str(spec.path)
-                       for spec in subject.trials]}
+                       for spec in selected_trials(subject)],
+            "fastest_trials_excluded": [str(spec.path.name) for spec in subject.trials if spec.fastest and not
+                                        all(s.fastest for s in subject.trials)]}
 
 
 def seed_comparison(subject, result) -> dict:

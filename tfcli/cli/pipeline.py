@@ -108,11 +108,26 @@ def inverse_step(subject_folder: Path, out_dir: Path, settings: dict, upstream: 
     return StepResult(outputs=outputs, summary=summary, figures=figures)
 
 
+def simulate_step(subject_folder: Path, out_dir: Path, settings: dict, upstream: dict) -> StepResult:
+    """``tfswing simulate`` with the default excitation pattern from the measured toe-off state."""
+    _run_command("simulate", "simulate", [str(subject_folder), "--out", str(out_dir.parent)])
+    document = _read_yaml(out_dir / "simulate.yaml")
+    outputs, figures = _outputs(out_dir, ("simulate.csv", "simulate.yaml", "simulate.png"))
+    summary = {
+        "simulated_peak_knee_flexion_deg": _scalar(_pick(document, "outcomes", "peak_knee_flexion_deg")),
+        "simulated_min_toe_clearance_m": _scalar(_pick(document, "outcomes", "min_toe_clearance_m")),
+        "simulated_rms_knee_deg": _scalar(_pick(document, "measured", "rms_difference_deg", "knee")),
+    }
+    return StepResult(outputs=outputs, summary=summary, figures=figures)
+
+
 STEPS = (
     Step("fit", fit_step, (), input_globs(*SUBJECT_FILES), version="1", description="Hill parameters from isometric curves"),
     Step("kinematics", kinematics_step, (), input_globs(*SUBJECT_FILES), version="1", description="swing kinematics"),
     Step("inverse", inverse_step, ("fit", "kinematics"), input_globs(*SUBJECT_FILES), version="1",
          description="inverse dynamics and static optimisation"),
+    Step("simulate", simulate_step, ("fit", "kinematics"), input_globs(*SUBJECT_FILES), version="1",
+         description="forward simulation of the swing"),
 )
 
 

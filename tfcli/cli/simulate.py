@@ -112,12 +112,9 @@ def load_kinematics(subject):
     if not subject.trials:
         return None, "no motion-capture trials: no measured swing"
     try:
-        from tfcli.io.trials import read_trial
-        from tfcli.methods.kinematics import swing_kinematics
+        from tfcli.cli.kinematics import measured_kinematics
 
-        trials = [read_trial(spec, subject.markers, subject.anthropometry.side) for spec in subject.trials]
-        kinematics = swing_kinematics(trials, subject.anthropometry, cutoff_Hz=subject.filter_cutoff_Hz,
-                                      order=subject.filter_order)
+        kinematics = measured_kinematics(subject)  # normal-speed trials, the subject's filter
     except InputError as error:
         return None, "no measured swing: " + "; ".join(str(p) for p in error.problems[:3])
     return kinematics, None
