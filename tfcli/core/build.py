@@ -99,7 +99,7 @@ def build_model(
     ``segment_changes`` (e.g. ``{"shank": {"mass_kg": 2.6}}``) and
     ``device_parameter_changes`` serve the what-if sweeps without editing the subject.
     """
-    from tfcli.core import devices, passive
+    from tfcli.core import devices
 
     segments = segments_from_anthropometry(subject.anthropometry, subject.prosthesis, subject.segment_overrides)
     if segment_changes:

@@ -21,7 +21,6 @@ import difflib
 import importlib
 import importlib.util
 import logging
-import math
 import re
 from dataclasses import replace
 from pathlib import Path

@@ -20,10 +20,8 @@ import numpy as np
 
 from tfcli import __version__
 from tfcli.core.subject import FittedMuscle
-from tfcli.errors import InputError, Problem
 from tfcli.io.writers import file_sha256, write_csv, write_figure, write_yaml
 
-FITTED_KEYS = ("max_isometric_force_N", "optimal_fiber_length_m", "tendon_slack_length_m")
 COORDINATES = ("hip", "knee", "ankle")
 
 
@@ -31,41 +29,14 @@ COORDINATES = ("hip", "knee", "ankle")
 
 
 def read_fitted_muscles(path: Path | str) -> tuple[dict[str, FittedMuscle], list[str]]:
-    """Fitted Hill parameters from a ``muscles.yaml`` written by ``tfswing fit``.
+    """Fitted Hill parameters from ``tfswing fit``'s ``muscles.yaml`` and a note saying so.
 
-    Accepts ``muscles:`` as a mapping name → {max_isometric_force_N, optimal_fiber_length_m,
-    tendon_slack_length_m, …} or as a list of such mappings with a ``name``. A file whose
-    ``converged`` is false is refused (a non-converged fit is not a result). Returns the
-    parameters and notes; raises InputError naming the file and key otherwise.
+    The one reader is ``tfcli.io.fit_report.read_fitted_muscles`` (it refuses a fit that did
+    not converge); this adds the provenance note the simulation reports carry.
     """
-    import yaml
+    from tfcli.io.fit_report import read_fitted_muscles as read_fit
 
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as error:
-        raise InputError(Problem(str(path), "", f"an unreadable file ({error})", "a YAML file from tfswing fit", "read")) from None
-    if not isinstance(data, dict) or "muscles" not in data:
-        raise InputError(Problem(str(path), "muscles", "no 'muscles' key", "the muscles.yaml of tfswing fit", "format"))
-    if data.get("converged") is False:
-        raise InputError(Problem(str(path), "converged", "false", "a converged fit (rerun tfswing fit)", "not converged"))
-    entries = data["muscles"]
-    if isinstance(entries, list):
-        entries = {str(e.get("name")): e for e in entries if isinstance(e, dict)}
-    if not isinstance(entries, dict):
-        raise InputError(Problem(str(path), "muscles", type(entries).__name__, "a mapping of muscle names", "format"))
-    problems, fitted = [], {}
-    for name, entry in entries.items():
-        values = []
-        for key in FITTED_KEYS:
-            value = entry.get(key) if isinstance(entry, dict) else None
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-                problems.append(Problem(str(path), f"muscles.{name}.{key}", repr(value), "a number > 0", "fitted value"))
-            values.append(value)
-        if len(values) == 3 and all(isinstance(v, (int, float)) and v > 0 for v in values):
-            fitted[str(name)] = FittedMuscle(str(name), float(values[0]), float(values[1]), float(values[2]))
-    if problems:
-        raise InputError(problems)
+    fitted = read_fit(path)
     return fitted, [f"Hill parameters of {', '.join(sorted(fitted))} from {path}"]
 
 
