@@ -26,6 +26,8 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "fit": ("fit", "fit", "Fit residual-limb Hill parameters to isometric hip moment curves."),
     "kinematics": ("kinematics", "kinematics", "Swing kinematics from motion capture: mean ± SD, initial/terminal conditions."),
     "inverse": ("inverse", "inverse", "Inverse dynamics, static optimisation, joint and muscle work."),
+    "optimise-friction": ("optimise_friction", "optimise_friction", "Knee friction that minimises muscle metabolic energy; sensitivity sweep."),
+    "min-swing": ("min_swing", "min_swing", "Shortest swing this subject can achieve with the prosthesis."),
     "batch": ("batch", "batch", "The whole pipeline over a folder of subjects (parallel, resumable)."),
 }
 

@@ -1,0 +1,405 @@
+"""Swing optimal control (issue 7 items 2–4): optimise-friction, min-swing and their honesty checks.
+
+Developed on the code-built six-muscle pneumatic-knee model of
+``tests/data/moco_reference/reference_model.py`` with targets from its own forward
+simulation (feasible by construction) until the bundled subjects exist.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import io
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from tfcli.errors import ComputationError, InputError
+from tfcli.methods import ocp
+
+DATA = Path(__file__).parent / "data" / "moco_reference"
+
+
+def _reference_model():
+    spec = importlib.util.spec_from_file_location("tfswing_reference_model", DATA / "reference_model.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+reference = _reference_model()
+
+
+@pytest.fixture(scope="module")
+def model():
+    return reference.development_model()
+
+
+@pytest.fixture(scope="module")
+def targets(model):
+    return reference.simulated_targets(model)
+
+
+@pytest.fixture(scope="module")
+def problem(model, targets):
+    return ocp.SwingProblem(model, targets, ocp.SwingSettings(mesh_intervals=30), friction_range=(0.0, 5.0))
+
+
+@pytest.fixture(scope="module")
+def fixed_solution(problem):
+    return problem.solve(friction=1.2, label="fixed 1.2")
+
+
+@pytest.fixture(scope="module")
+def friction_result(model, targets):
+    """A small optimise-friction run: 7 sweep points over 0–3 N·m, the feasibility search capped at 3."""
+    return ocp.optimise_friction(model, targets, ocp.SwingSettings(mesh_intervals=30), friction_range=(0.0, 3.0),
+                                 sweep_points=7, starts=1, feasibility_limit_Nm=3.0)
+
+
+# ----------------------------------------------------------------------------- honesty
+def test_collocated_swing_resimulates_within_one_degree_and_meets_the_targets(fixed_solution, targets):
+    result = fixed_solution
+    assert result.ipopt_success, result.failure_reason()
+    check = result.resimulation
+    assert check.passed and result.converged
+    assert abs(check.thigh_error_deg) < 1.0 and abs(check.shank_error_deg) < 1.0
+    trajectory = result.trajectories
+    assert abs(math.degrees(trajectory["thigh_angle_rad"][-1] - targets.terminal_thigh_rad)) <= 0.5 + 1e-6
+    assert abs(math.degrees(trajectory["shank_angle_rad"][-1] - targets.terminal_shank_rad)) <= 0.5 + 1e-6
+    assert abs(trajectory["thigh_velocity_rad_s"][-1] - targets.terminal_thigh_velocity_rad_s) <= 0.2 + 1e-6
+    # the terminal-impact bound holds at every node (and the midpoints, not stored here)
+    assert np.max(trajectory["knee_extension_velocity_rad_s"]) <= targets.max_knee_extension_velocity_rad_s + 1e-6
+    assert trajectory["time_s"][-1] == pytest.approx(targets.duration_s, abs=1e-12)
+
+
+def test_resimulation_check_fails_for_excitations_that_do_not_produce_the_swing(problem, fixed_solution):
+    solution = fixed_solution.solution
+    louder = replace(solution, controls=np.clip(solution.controls * 1.5, 0.01, 1.0))
+    check = problem.resimulate(louder)
+    assert not check.passed
+    assert max(abs(check.thigh_error_deg), abs(check.shank_error_deg)) > 1.0
+    judged = problem.evaluate(louder)
+    assert not judged.converged and "re-simulation check failed" in judged.failure_reason()
+
+
+def test_energy_is_the_integral_of_the_reported_metabolic_rates(fixed_solution, model):
+    trajectory = fixed_solution.trajectories
+    total = sum(trajectory[f"metabolic_rate_{m.name}_W"] for m in model.muscles)
+    integral = np.trapezoid(total, trajectory["time_s"])
+    assert integral == pytest.approx(fixed_solution.energy_J, rel=0.02)  # trapezoid on nodes vs Simpson with midpoints
+    assert fixed_solution.solution.objective_terms["regularization"] < 1e-3 * fixed_solution.energy_J
+
+
+def test_initial_muscles_start_at_rest(fixed_solution, problem, model):
+    states = fixed_solution.solution.states
+    m = len(model.muscles)
+    assert np.allclose(states[0, 4:4 + m], 0.01, atol=1e-12)
+    assert np.allclose(states[0, 4 + m:4 + 2 * m], problem._muscles_at_rest()[m:], atol=1e-12)
+
+
+def test_device_state_at_toe_off_conserves_the_gas_and_resists_flexion(model, targets):
+    pressures = ocp.device_state_at_toe_off(model, targets.initial_knee_rad, targets.initial_knee_velocity_rad_s, 1.2)
+    device = model.device
+    masses = device.gas_masses(targets.initial_knee_rad, pressures)
+    rest = device.gas_masses(targets.initial_knee_rad, device.initial_state(targets.initial_knee_rad))
+    assert sum(masses) == pytest.approx(sum(rest), rel=1e-6)
+    assert pressures[0] > pressures[1]  # flexing compresses the lower chamber
+
+
+def test_time_scaled_base_motion_scales_velocity_and_acceleration(model):
+    scaled = ocp.TimeScaledBaseMotion(model.base_motion, 1.25)
+    step = 1e-5
+    for t in (0.05, 0.2, 0.31):
+        state = scaled.state(t)
+        numeric_velocity = (scaled.state(t + step).y - scaled.state(t - step).y) / (2 * step)
+        numeric_acceleration = (scaled.state(t + step).vy - scaled.state(t - step).vy) / (2 * step)
+        assert state.vy == pytest.approx(numeric_velocity, rel=1e-6)
+        assert state.ay == pytest.approx(numeric_acceleration, rel=1e-6)
+        assert state.x == pytest.approx(model.base_motion.state(1.25 * t).x, abs=1e-15)
+
+
+# ----------------------------------------------------------------------------- friction
+@pytest.mark.slow
+def test_sweep_is_convex_around_an_interior_optimum_and_reports_the_band(friction_result):
+    result = friction_result
+    assert result.converged, [s.failure_reason() for s in result.multistart.solutions]
+    best = result.optimum
+    assert result.optimum_on_bound is None
+    assert 0.0 + 0.1 < best.friction_Nm < 3.0 - 0.1
+    sweep = [p for p in result.sweep if p.kind == "sweep"]
+    assert len(sweep) == 7 and all(p.feasible and p.resimulation_passed for p in sweep)
+    energies = np.array([p.energy_J for p in sweep])
+    frictions = np.array([p.friction_Nm for p in sweep])
+    assert np.all(energies >= best.energy_J * (1 - 2e-3))  # the free-friction optimum is the lowest (within 0.2 %)
+    lowest = int(np.argmin(energies))
+    # convex-ish: energy falls towards the optimum and rises after it (0.2 % slack for flat stretches)
+    assert np.all(np.diff(energies[: lowest + 1]) <= 2e-3 * best.energy_J)
+    assert np.all(np.diff(energies[lowest:]) >= -2e-3 * best.energy_J)
+    assert energies[0] > 1.2 * best.energy_J and energies[-1] > 1.1 * best.energy_J
+    low, high = result.band_1pct_Nm
+    assert low < best.friction_Nm < high and result.band_open == (False, False)
+    assert np.interp(low, frictions, energies) == pytest.approx(1.01 * best.energy_J, rel=5e-3)
+    assert np.interp(high, frictions, energies) == pytest.approx(1.01 * best.energy_J, rel=5e-3)
+    assert result.max_feasible_friction_Nm == pytest.approx(3.0) and "search limit" in result.max_feasible_note
+
+
+@pytest.mark.slow
+def test_friction_report_files(friction_result, model, tmp_path):
+    from tfcli.io.ocp_report import write_friction_report
+
+    paths = write_friction_report(tmp_path, "DEV", friction_result, model, {"x": "hash"}, {"side": "right"},
+                                  measured_frictions=[0.3, 1.2, 2.1], preferred=1.2)
+    names = sorted(p.name for p in paths)
+    assert names == ["friction.yaml", "friction_energy.png", "friction_muscle_forces.png", "friction_sweep.csv",
+                     "friction_trajectories.png", "friction_trajectory.csv"]
+    document = yaml.safe_load((tmp_path / "friction.yaml").read_text())
+    assert document["converged"] is True
+    assert document["optimal_friction_Nm"] == pytest.approx(friction_result.optimum.friction_Nm)
+    assert document["band_1pct_Nm"] == pytest.approx(list(friction_result.band_1pct_Nm))
+    assert document["objective"]["regularization_weight"] == 1e-3
+    assert document["smoothing"]["device_friction_smoothing_rad_per_s"] == 0.05
+    assert document["optimum"]["resimulation"]["passed"] is True
+    import pandas as pd
+
+    sweep = pd.read_csv(tmp_path / "friction_sweep.csv")
+    assert list(sweep["friction_Nm"]) == sorted(sweep["friction_Nm"])
+    trajectory = pd.read_csv(tmp_path / "friction_trajectory.csv")
+    assert {"time_s", "hip_flexion_rad", "knee_flexion_rad", "excitation_psoas", "activation_psoas", "force_psoas_N",
+            "lower_chamber_pressure_Pa", "device_moment_Nm"} <= set(trajectory.columns)
+
+
+@pytest.mark.slow
+def test_optimum_on_the_range_bound_is_reported(model, targets):
+    result = ocp.optimise_friction(model, targets, ocp.SwingSettings(mesh_intervals=30), friction_range=(0.0, 0.3),
+                                   sweep_points=0, starts=1)
+    assert result.converged
+    assert result.optimum_on_bound == "upper"
+    assert result.optimum.friction_Nm == pytest.approx(0.3, abs=1e-3)
+    assert any("upper bound" in note for note in result.notes)
+
+
+def test_band_around_optimum_on_a_parabola():
+    frictions = np.linspace(0.0, 4.0, 401)
+    energies = 1.0 + (frictions - 2.0) ** 2
+    (low, high), open_ends = ocp.band_around_optimum(frictions, energies, 2.0, 1.0)
+    assert low == pytest.approx(1.9, abs=1e-4) and high == pytest.approx(2.1, abs=1e-4)
+    assert open_ends == (False, False)
+    (low, high), open_ends = ocp.band_around_optimum(frictions[frictions <= 2.05], energies[frictions <= 2.05], 2.0, 1.0)
+    assert high == pytest.approx(2.05) and open_ends == (False, True)
+    broken = np.where(frictions > 2.05, np.nan, energies)  # an infeasible point ends the band
+    (low, high), open_ends = ocp.band_around_optimum(frictions, broken, 2.0, 1.0)
+    assert high == pytest.approx(2.05) and open_ends == (False, False)
+
+
+# ----------------------------------------------------------------------------- bad settings
+@pytest.mark.parametrize("friction_range", [(2.0, 1.0), (1.0, 1.0), (-0.5, 2.0), (0.0, math.inf)])
+def test_empty_or_negative_friction_range_is_refused(friction_range):
+    with pytest.raises(InputError) as error:
+        ocp.validate_friction_range(friction_range)
+    assert "--range" in str(error.value)
+
+
+def test_unreachable_terminal_state_is_bad_input(model, targets):
+    beyond = replace(targets, terminal_thigh_rad=math.radians(150.0))
+    with pytest.raises(InputError) as error:
+        ocp.SwingProblem(model, beyond)
+    assert "unreachable terminal state" in str(error.value)
+    contradiction = replace(targets, max_knee_extension_velocity_rad_s=0.5)
+    with pytest.raises(InputError) as error:
+        ocp.SwingProblem(model, contradiction)
+    assert "extension-velocity bound" in str(error.value)
+
+
+@pytest.mark.slow
+def test_infeasible_swing_is_not_converged_and_raises(model, targets):
+    # the knee must come back from ~60° of flexion with at most 1 rad/s of extension: impossible in 0.42 s
+    impossible = replace(targets, max_knee_extension_velocity_rad_s=1.0,
+                         terminal_shank_velocity_rad_s=targets.terminal_thigh_velocity_rad_s + 0.5)
+    settings = ocp.SwingSettings(mesh_intervals=20, max_iterations=300)
+    result = ocp.optimise_friction(model, impossible, settings, friction_range=(0.0, 5.0), sweep_points=0, starts=1)
+    assert not result.converged
+    assert not result.multistart.solutions[0].ipopt_success
+    with pytest.raises(ComputationError) as error:
+        ocp.raise_if_not_converged(result, "DEV: optimise-friction")
+    assert "did not converge" in str(error.value) and "IPOPT status" in str(error.value)
+
+
+def test_cli_refuses_an_empty_range_before_loading(tmp_path, capsys):
+    from tfcli.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["optimise-friction", str(tmp_path), "--range", "3:1"])
+    assert exit_.value.code == 2
+    assert "non-empty range" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:
+        main(["optimise-friction", str(tmp_path), "--range", "abc"])
+    assert exit_.value.code == 2
+
+
+def test_cli_not_converged_exits_1_with_a_report_that_says_so(make_subject, tmp_path, capsys):
+    """The scaffolded template subject has unfitted (slack) extensors: no feasible swing."""
+    from tfcli.cli import main
+
+    folder = make_subject("S1")
+    out = tmp_path / "reports"
+    with pytest.raises(SystemExit) as exit_:
+        main(["optimise-friction", str(folder), "--out", str(out), "--sweep", "0", "--starts", "1", "--mesh", "12", "--quiet"])
+    assert exit_.value.code == 1
+    captured = capsys.readouterr()
+    assert "NOT converged" in captured.out and "did not converge" in captured.err
+    document = yaml.safe_load((out / "S1" / "friction.yaml").read_text())
+    assert document["converged"] is False and document["optimal_friction_Nm"] is None
+    assert not (out / "S1" / "friction_trajectory.csv").exists()
+
+
+# ----------------------------------------------------------------------------- pieces
+def test_random_guesses_are_seeded(problem):
+    first = problem.random_guesses(2, seed=7)
+    again = problem.random_guesses(2, seed=7)
+    other = problem.random_guesses(2, seed=8)
+    key = "excitation_psoas"
+    assert np.array_equal(first[1].controls[key], again[1].controls[key])
+    assert not np.array_equal(first[1].controls[key], other[1].controls[key])
+    assert first[0].parameters[ocp.FRICTION] == again[0].parameters[ocp.FRICTION]
+
+
+def test_multistart_spread_counts_converged_starts_only():
+    class Fake:
+        def __init__(self, objective, converged):
+            self.objective, self.converged = objective, converged
+
+    start = ocp.MultiStart([Fake(2.0, True), Fake(1.0, False), Fake(2.5, True)], best_index=0, seed=3)
+    assert start.objective_spread == pytest.approx(0.5)
+    assert start.relative_spread == pytest.approx(0.25)
+    assert ocp.MultiStart([Fake(1.0, False)], None, 0).objective_spread != ocp.MultiStart([Fake(1.0, False)], None, 0).objective_spread
+
+
+def test_progress_plain_lines_off_a_terminal_and_in_place_on_one():
+    from tfcli.cli.optimise_friction import Progress
+
+    plain = io.StringIO()
+    progress = Progress(plain)
+    progress("one")
+    progress("two")
+    progress.done()
+    assert plain.getvalue() == "one\ntwo\n"
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    terminal = Terminal()
+    progress = Progress(terminal)
+    progress("first line")
+    progress("2nd")
+    progress.done()
+    assert terminal.getvalue() == "\rfirst line\r2nd       \n"
+
+
+def test_smoothing_widths_are_reported(model):
+    widths = ocp.smoothing_widths(model, ocp.SwingSettings())
+    assert widths["device_friction_smoothing_rad_per_s"] == 0.05
+    assert widths["metabolic_velocity_smoothing_s_per_m"] == 10.0
+    assert widths["activation_model"] == "first_order"
+
+
+# ----------------------------------------------------------------------------- slower proofs
+@pytest.mark.slow
+def test_smoothing_widths_change_the_answer_little(model, targets):
+    """Halving the friction tanh width and doubling the steepness of the metabolic switches
+    moves the optimal friction by < 0.15 N·m and the energy by < 2 % (measured)."""
+    from tfcli.core.devices import make_device
+    from tfcli.core.metabolics import BHARGAVA2004
+
+    settings = ocp.SwingSettings(mesh_intervals=30)
+    base = ocp.optimise_friction(model, targets, settings, friction_range=(0.0, 3.0), sweep_points=0, starts=1)
+    parameters = dict(model.device.parameters)
+    parameters["friction_smoothing_rad_per_s"] = 0.025
+    sharper_model = replace(model, device=make_device("pneumatic", parameters))
+    sharper_metabolics = replace(BHARGAVA2004, velocity_smoothing_s_per_m=20.0, power_smoothing_per_W=20.0,
+                                 heat_rate_smoothing_per_W=20.0)
+    sharper = ocp.optimise_friction(sharper_model, targets, replace(settings, metabolics=sharper_metabolics),
+                                    friction_range=(0.0, 3.0), sweep_points=0, starts=1)
+    assert base.converged and sharper.converged
+    shift = abs(sharper.optimum.friction_Nm - base.optimum.friction_Nm)
+    change = abs(sharper.optimum.energy_J / base.optimum.energy_J - 1.0)
+    print(f"smoothing effect: optimal friction {base.optimum.friction_Nm:.3f} → {sharper.optimum.friction_Nm:.3f} N·m "
+          f"(Δ {shift:.3f}), energy {base.optimum.energy_J:.4f} → {sharper.optimum.energy_J:.4f} J ({100 * change:.2f} %)")
+    assert shift < 0.15
+    assert change < 0.02
+    assert sharper.smoothing["device_friction_smoothing_rad_per_s"] == 0.025
+
+
+@pytest.mark.slow
+def test_min_swing_is_shorter_with_flexor_braking_and_report(model, targets, tmp_path):
+    from tfcli.io.ocp_report import write_min_swing_report
+
+    result = ocp.min_swing(model, targets, ocp.SwingSettings(mesh_intervals=30), friction_Nm=1.2, starts=2,
+                           muscle_groups=reference.GROUPS)
+    assert result.converged and result.normal.converged
+    best = result.optimum
+    assert best.duration_s < targets.duration_s - 0.01
+    assert best.resimulation.passed
+    assert result.multistart.objective_spread < 1e-3
+    # faster swing, larger forces: the summed iliopsoas and gluteus maximus peaks grow
+    assert result.group_peak_force_ratios["iliopsoas"] > 1.2
+    assert result.group_peak_force_ratios["gluteus_maximus"] > 1.2
+    braking = result.braking
+    assert braking["burst"] and 0.0 < braking["lead_before_full_extension_s"] < 0.15
+    # the burst coincides with the terminal-impact bound being (nearly) active
+    assert braking["max_knee_extension_velocity_near_peak_rad_s"] > 0.9 * targets.max_knee_extension_velocity_rad_s
+    paths = write_min_swing_report(tmp_path, "DEV", result, model)
+    document = yaml.safe_load((tmp_path / "min_swing.yaml").read_text())
+    assert document["min_swing_s"] == pytest.approx(best.duration_s)
+    assert document["measured_swing_s"] == pytest.approx(targets.duration_s)
+    assert set(document["peak_force_ratio_vs_normal"]) == set(model.muscle_names)
+    assert sorted(p.name for p in paths) == ["min_swing.yaml", "min_swing_forces.png", "min_swing_trajectory.csv"]
+
+
+# ----------------------------------------------------------------------------- bundled TF01
+TF01 = Path(__file__).resolve().parents[1] / "subjects" / "TF01"
+
+
+def _tf01_ready() -> bool:
+    try:
+        return bool((yaml.safe_load((TF01 / "subject.yaml").read_text()) or {}).get("files", {}).get("trials"))
+    except (OSError, yaml.YAMLError):
+        return False
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not _tf01_ready(), reason="bundled subjects/TF01 with trials not present")
+def test_tf01_optimise_friction_end_to_end(tmp_path, capsys):
+    """fit → optimise-friction on the bundled TF01: converged, re-simulated within 1°, and the
+    sweep either brackets an interior optimum with its band or the report says the optimum
+    sits on a bound."""
+    from tfcli.cli import main
+
+    def run(arguments):
+        try:
+            main([str(a) for a in arguments])
+            return 0
+        except SystemExit as exit_:
+            return exit_.code
+
+    out = tmp_path / "reports"
+    assert run(["fit", TF01, "--out", out]) == 0
+    code = run(["optimise-friction", TF01, "--out", out, "--sweep", "7", "--starts", "1", "--quiet", "--feasibility-limit", "5",
+                "--no-plots"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.out + captured.err
+    document = yaml.safe_load((out / "TF01" / "friction.yaml").read_text())
+    assert document["converged"] is True
+    check = document["optimum"]["resimulation"]
+    assert check["passed"] and abs(check["terminal_thigh_angle_error_deg"]) < 1.0 and abs(check["terminal_shank_angle_error_deg"]) < 1.0
+    low, high = document["band_1pct_Nm"]
+    best = document["optimal_friction_Nm"]
+    if document["optimum_on_bound"] is None:
+        assert low < best < high
+    else:
+        assert any("bound" in note for note in document["notes"]) and "bound" in captured.out
+        assert low <= best <= high

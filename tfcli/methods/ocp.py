@@ -1,0 +1,1403 @@
+"""Swing-phase optimal control: ``optimise-friction`` and ``min-swing`` (seed 000; DESIGN.md §6).
+
+Both problems are built on the generic collocation layer (``tfcli.methods.collocation``,
+Hermite–Simpson separated, CasADi + IPOPT, exact derivatives) from one ``LimbModel``
+and the measured swing (``SwingTargets``). The transcription (``docs/optimal_control.md``):
+
+    states    x = [q_hip, q_knee, q̇_hip, q̇_knee, a (m), f̃_T (m elastic), device states]
+    controls  u = excitations (m), 0.01 ≤ u ≤ 1 (the floor OpenSim needs; also keeps
+              the explicit tendon ODE of the re-simulation away from a = 0)
+    algebraic z = df̃_T/dt (m elastic), |z| ≤ 50 /s, with the De Groote et al. (2016)
+              implicit residual r(x, z) = 0 at every collocation point
+              (``LimbModel.implicit_derivatives``)
+    parameter friction Mf [N·m]: free in [lo, hi] (optimise-friction) or fixed (sweep, min-swing)
+
+    optimise-friction:  min ∫₀ᵀ Σᵢ Ė_i dt + w ∫₀ᵀ Σᵢ uᵢ² dt,   T = measured mean swing duration
+    min-swing:          min t_f + w ∫₀^{t_f} Σᵢ uᵢ² dt,       t_f free in [0.5 T, 1.5 T]
+
+with Ė_i the Bhargava et al. (2004) smoothed metabolic rate of muscle i
+(``tfcli.core.metabolics.bhargava2004_smoothed``, OpenSim semantics, no basal term) and
+w the control regulariser (default 1e-3, reported). Constraints:
+- initial state: q, q̇ = measured mean at toe-off (hard); muscles at rest by default
+  (``initial_muscle_state="rest"``: a(0) = the activation floor 0.01, f̃_T(0) in
+  muscle–tendon equilibrium at the toe-off pose and lengthening velocity), so that no
+  activation built up before toe-off enters the swing free of metabolic cost (with free
+  initial activations the optimum starts at a(0) = 1 — measured on the development model);
+  ``"free"`` leaves a(0) and f̃_T(0) to the optimiser (OpenSim Moco's default; the implicit
+  residual keeps them consistent, it holds at t = 0 too); device states fixed at the state the device
+  reaches after the knee has moved at its toe-off velocity for 50 ms from rest
+  (``device_state_at_toe_off``; the pneumatic chamber pressures relax within ~1 ms, so
+  this is the quasi-steady state of the measured motion);
+- terminal: thigh angle φ_T = β + q_hip, shank angle φ_S = φ_T − q_knee and their
+  angular velocities at t_f = measured mean at heel strike, each within a stated
+  tolerance (default ±0.5°, ±0.2 rad/s) — hard constraints (``EndpointConstraint``);
+- knee extension velocity −q̇_knee ≤ measured maximum at every collocation point
+  (the seed's terminal-impact constraint; ``PathConstraint``).
+
+Honesty: every solution carries IPOPT's status, is re-simulated with the explicit ODE
+(``LimbModel.derivatives``) from the same initial state with the collocated excitations
+(the Hermite–Simpson quadratic interpolant) and friction, and is ``converged`` only
+when IPOPT succeeded AND the re-simulated terminal thigh and shank angles lie within
+``resimulation_tolerance_deg`` (default 1°) of the collocated ones. Multi-starts are
+seeded (``np.random.default_rng(seed)``) and report the spread of their objectives.
+
+Min-swing and the hip path: a faster swing means a faster step, so by default the
+prescribed base (hip) path is the measured one traversed in t_f instead of T —
+base(t) = B(k·t) with k = T/t_f (a parameter constrained by k·t_f = T), so base
+velocities scale with k and accelerations with k². ``base_time_scaling="absolute"``
+keeps the measured base motion in absolute time instead.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from tfcli.core import muscle as hill
+from tfcli.core.chain import JOINT_SIGNS, BaseState
+from tfcli.core.metabolics import BHARGAVA2004, Bhargava2004Settings, bhargava2004_smoothed
+from tfcli.errors import ComputationError, InputError, Problem
+from tfcli.methods import collocation as col
+
+FRICTION = "friction_Nm"
+TIME_SCALE = "base_time_scale"
+METABOLIC = "metabolic"
+EFFORT = "effort"
+DEVICE_SETTLING_TIME_S = 0.05  # knee moved at the toe-off velocity this long before t = 0
+_WHERE = "optimal control settings"
+
+Progress = Callable[[str], None]
+
+
+# =============================================================================== inputs
+@dataclass(frozen=True)
+class SwingTargets:
+    """What the measured mean swing prescribes (SI; angles per DESIGN.md §3).
+
+    ``initial_*``: hip flexion and knee flexion angle [rad] and velocity [rad/s] at toe-off;
+    ``terminal_*``: thigh and shank absolute angles [rad] (shank = hip − knee for a base
+    angle of 0) and angular velocities [rad/s] at heel strike; ``duration_s`` the mean
+    swing duration; ``max_knee_extension_velocity_rad_s`` (> 0) the largest measured knee
+    extension velocity (the terminal-impact bound). ``measured`` holds mean curves for
+    plots (``time_s`` and e.g. ``hip_flexion_rad``, ``hip_flexion_rad_sd``).
+    """
+
+    duration_s: float
+    initial_hip_rad: float
+    initial_knee_rad: float
+    initial_hip_velocity_rad_s: float
+    initial_knee_velocity_rad_s: float
+    terminal_thigh_rad: float
+    terminal_shank_rad: float
+    terminal_thigh_velocity_rad_s: float
+    terminal_shank_velocity_rad_s: float
+    max_knee_extension_velocity_rad_s: float
+    fastest_swing_s: float | None = None
+    measured: dict[str, np.ndarray] = field(default_factory=dict)
+    source: str = ""
+
+    @property
+    def terminal_hip_rad(self) -> float:
+        """Hip flexion at heel strike for a base angle of 0 (= thigh angle)."""
+        return self.terminal_thigh_rad
+
+    @property
+    def terminal_knee_rad(self) -> float:
+        """Knee flexion at heel strike: φ_T − φ_S."""
+        return self.terminal_thigh_rad - self.terminal_shank_rad
+
+    @classmethod
+    def from_kinematics(cls, kinematics, fastest_swing_s: float | None = None) -> "SwingTargets":
+        """Targets from a ``tfcli.methods.kinematics.SwingKinematics`` (mean over swings)."""
+        initial, terminal = kinematics.initial, kinematics.terminal
+        measured = {"time_s": np.asarray(kinematics.time_s, dtype=float)}
+        for name in ("hip_flexion_rad", "knee_flexion_rad", "thigh_angle_rad", "shank_angle_rad",
+                     "hip_velocity_rad_s", "knee_velocity_rad_s"):
+            if name in kinematics.mean:
+                measured[name] = np.asarray(kinematics.mean[name], dtype=float)
+                measured[name + "_sd"] = np.asarray(kinematics.sd[name], dtype=float)
+        return cls(
+            duration_s=float(kinematics.duration_s.mean),
+            initial_hip_rad=float(initial["hip_flexion_rad"].mean),
+            initial_knee_rad=float(initial["knee_flexion_rad"].mean),
+            initial_hip_velocity_rad_s=float(initial["hip_velocity_rad_s"].mean),
+            initial_knee_velocity_rad_s=float(initial["knee_velocity_rad_s"].mean),
+            terminal_thigh_rad=float(terminal["thigh_angle_rad"].mean),
+            terminal_shank_rad=float(terminal["shank_angle_rad"].mean),
+            terminal_thigh_velocity_rad_s=float(terminal["thigh_velocity_rad_s"].mean),
+            terminal_shank_velocity_rad_s=float(terminal["shank_velocity_rad_s"].mean),
+            max_knee_extension_velocity_rad_s=float(kinematics.max_knee_extension_velocity_rad_s.mean),
+            fastest_swing_s=fastest_swing_s,
+            measured=measured,
+            source=f"mean of {kinematics.duration_s.n} swings ({', '.join(kinematics.trials_used)})",
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """Scalars for reports (SI, unit in the key)."""
+        return {
+            "duration_s": self.duration_s,
+            "initial_hip_flexion_rad": self.initial_hip_rad,
+            "initial_knee_flexion_rad": self.initial_knee_rad,
+            "initial_hip_velocity_rad_s": self.initial_hip_velocity_rad_s,
+            "initial_knee_velocity_rad_s": self.initial_knee_velocity_rad_s,
+            "terminal_thigh_angle_rad": self.terminal_thigh_rad,
+            "terminal_shank_angle_rad": self.terminal_shank_rad,
+            "terminal_thigh_velocity_rad_s": self.terminal_thigh_velocity_rad_s,
+            "terminal_shank_velocity_rad_s": self.terminal_shank_velocity_rad_s,
+            "max_knee_extension_velocity_rad_s": self.max_knee_extension_velocity_rad_s,
+            "fastest_swing_s": self.fastest_swing_s,
+            "source": self.source,
+        }
+
+
+@dataclass(frozen=True)
+class SwingSettings:
+    """Every setting of the swing problems (reported with each result)."""
+
+    mesh_intervals: int = 30
+    objective: str = METABOLIC  # "metabolic" (Bhargava 2004 smoothed) or "effort" (∫Σu² only)
+    regularization_weight: float = 1e-3  # w of w∫Σu² dt [1/s]
+    excitation_bounds: tuple[float, float] = (0.01, 1.0)
+    activation_bounds: tuple[float, float] = (0.01, 1.0)
+    tendon_force_bounds: tuple[float, float] = (0.0, 5.0)  # OpenSim's f̃_T state bounds
+    tendon_force_rate_bound_per_s: float = 50.0
+    hip_bounds_rad: tuple[float, float] = (-1.0, 1.8)
+    knee_bounds_rad: tuple[float, float] = (-0.2, 2.2)
+    velocity_bound_rad_s: float = 30.0
+    terminal_angle_tolerance_deg: float = 0.5
+    terminal_velocity_tolerance_rad_s: float = 0.2
+    initial_muscle_state: str = "rest"  # "rest" (a(0) at the floor, f̃_T(0) in equilibrium) or "free"
+    knee_velocity_bound: str = "path"  # "path" (PathConstraint) or "state" (a state bound, as Moco can)
+    terminal_constraints: str = "segments"  # "segments" (thigh, shank angles) or "joints" (hip, knee: Moco's boxes)
+    duration_bounds_factor: tuple[float, float] = (0.5, 1.5)  # min-swing: t_f in factor·T
+    base_time_scaling: str = "scaled"  # min-swing hip path: "scaled" (in t_f) or "absolute"
+    resimulation_tolerance_deg: float = 1.0
+    resimulation_rtol: float = 1e-5
+    resimulation_atol: float = 1e-8  # times each state's scale (tfcli.methods.forward.state_scales)
+    ipopt_tolerance: float = 1e-6
+    constraint_tolerance: float = 1e-6
+    max_iterations: int = 500  # cold solves take 70–140 iterations; pathological ones are retried elsewhere
+    control_midpoints: str = "interpolated"  # "free" chatters between nodes and fails the re-simulation
+    metabolics: Bhargava2004Settings = BHARGAVA2004
+    guess_excitation: float = 0.05
+    random_excitation_range: tuple[float, float] = (0.01, 0.4)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict for reports."""
+        values = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "metabolics"}
+        values = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
+        values["metabolics"] = {k: getattr(self.metabolics, k) for k in self.metabolics.__dataclass_fields__}
+        return values
+
+
+def validate_settings(settings: SwingSettings) -> None:
+    """Raise ``InputError`` listing every bad setting."""
+    problems = []
+
+    def bad(key, found, expected):
+        problems.append(Problem(_WHERE, key, found, expected))
+
+    if not (isinstance(settings.mesh_intervals, (int, np.integer)) and 4 <= settings.mesh_intervals <= 400):
+        bad("mesh_intervals", repr(settings.mesh_intervals), "an integer in [4, 400]")
+    if settings.objective not in (METABOLIC, EFFORT):
+        bad("objective", repr(settings.objective), f"'{METABOLIC}' or '{EFFORT}'")
+    if not settings.regularization_weight >= 0:
+        bad("regularization_weight", repr(settings.regularization_weight), "≥ 0")
+    low, high = settings.excitation_bounds
+    if not 0.0 <= low < high <= 1.0:
+        bad("excitation_bounds", repr(settings.excitation_bounds), "0 ≤ lower < upper ≤ 1")
+    if not settings.terminal_angle_tolerance_deg >= 0 or not settings.terminal_velocity_tolerance_rad_s >= 0:
+        bad("terminal tolerances", f"{settings.terminal_angle_tolerance_deg}°, {settings.terminal_velocity_tolerance_rad_s} rad/s",
+            "non-negative tolerances")
+    if settings.initial_muscle_state not in ("rest", "free"):
+        bad("initial_muscle_state", repr(settings.initial_muscle_state), "'rest' or 'free'")
+    if settings.terminal_constraints not in ("segments", "joints"):
+        bad("terminal_constraints", repr(settings.terminal_constraints), "'segments' or 'joints'")
+    if settings.knee_velocity_bound not in ("path", "state"):
+        bad("knee_velocity_bound", repr(settings.knee_velocity_bound), "'path' or 'state'")
+    if settings.base_time_scaling not in ("scaled", "absolute"):
+        bad("base_time_scaling", repr(settings.base_time_scaling), "'scaled' or 'absolute'")
+    lo, hi = settings.duration_bounds_factor
+    if not 0.0 < lo < 1.0 <= hi:
+        bad("duration_bounds_factor", repr(settings.duration_bounds_factor), "0 < lower < 1 ≤ upper")
+    if not settings.resimulation_tolerance_deg > 0:
+        bad("resimulation_tolerance_deg", repr(settings.resimulation_tolerance_deg), "> 0")
+    if problems:
+        raise InputError(problems)
+
+
+def validate_targets(model, targets: SwingTargets, settings: SwingSettings) -> None:
+    """Bad targets (non-finite, outside the joint ranges, no extension-velocity bound) → ``InputError``."""
+    problems = []
+    where = targets.source or "swing targets"
+    for key, value in targets.to_dict().items():
+        if key in ("source", "fastest_swing_s"):
+            continue
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            problems.append(Problem(where, key, repr(value), "a finite number"))
+    if problems:
+        raise InputError(problems)
+    if model.coordinate_count != 2:
+        problems.append(Problem("model", "coordinates", str(model.coordinate_count), "2 (thigh + prosthetic shank)"))
+    if not targets.duration_s > 0:
+        problems.append(Problem(where, "duration_s", f"{targets.duration_s:.6g}", "a positive swing duration"))
+    if not targets.max_knee_extension_velocity_rad_s > 0:
+        problems.append(Problem(where, "max_knee_extension_velocity_rad_s", f"{targets.max_knee_extension_velocity_rad_s:.6g}",
+                                "a positive measured maximum knee extension velocity"))
+    checks = (
+        ("initial_hip_flexion_rad", targets.initial_hip_rad, settings.hip_bounds_rad),
+        ("initial_knee_flexion_rad", targets.initial_knee_rad, settings.knee_bounds_rad),
+        ("terminal hip flexion (thigh angle)", targets.terminal_hip_rad, settings.hip_bounds_rad),
+        ("terminal knee flexion (thigh − shank angle)", targets.terminal_knee_rad, settings.knee_bounds_rad),
+    )
+    for key, value, (low, high) in checks:
+        if not low <= value <= high:
+            problems.append(Problem(where, key, f"{math.degrees(value):.1f}°",
+                                    f"an angle within the model's range [{math.degrees(low):.0f}°, {math.degrees(high):.0f}°]"
+                                    " (an unreachable terminal state)"))
+    if targets.initial_knee_velocity_rad_s < -targets.max_knee_extension_velocity_rad_s:
+        problems.append(Problem(where, "initial_knee_velocity_rad_s", f"{targets.initial_knee_velocity_rad_s:.3g} rad/s",
+                                f"≥ −{targets.max_knee_extension_velocity_rad_s:.3g} rad/s (the extension-velocity bound holds at toe-off too)"))
+    terminal_knee_velocity = targets.terminal_thigh_velocity_rad_s - targets.terminal_shank_velocity_rad_s
+    if terminal_knee_velocity < -targets.max_knee_extension_velocity_rad_s - 2 * settings.terminal_velocity_tolerance_rad_s:
+        problems.append(Problem(where, "terminal knee velocity", f"{terminal_knee_velocity:.3g} rad/s",
+                                f"≥ −{targets.max_knee_extension_velocity_rad_s:.3g} rad/s (contradicts the extension-velocity bound)"))
+    if problems:
+        raise InputError(problems)
+
+
+def validate_friction_range(friction_range: tuple[float, float], sweep_points: int | None = None,
+                            subject_friction: float | None = None) -> None:
+    """An empty or negative friction range, or fewer than 3 sweep points → ``InputError``."""
+    problems = []
+    low, high = friction_range
+    if not (math.isfinite(low) and math.isfinite(high)):
+        problems.append(Problem(_WHERE, "--range", f"{low}:{high}", "finite bounds LO:HI [N·m]"))
+    elif low < 0:
+        problems.append(Problem(_WHERE, "--range", f"{low:g}:{high:g}", "LO ≥ 0 N·m (friction opposes motion; it cannot be negative)"))
+    elif not high > low:
+        problems.append(Problem(_WHERE, "--range", f"{low:g}:{high:g}", "a non-empty range LO < HI [N·m]"))
+    if sweep_points is not None and sweep_points != 0 and sweep_points < 3:
+        problems.append(Problem(_WHERE, "--sweep", str(sweep_points), "0 (no sweep) or at least 3 points"))
+    if problems:
+        raise InputError(problems)
+
+
+# =============================================================================== helpers
+@dataclass(frozen=True)
+class TimeScaledBaseMotion:
+    """Base motion traversed k times faster: B_k(t) = B(k·t); velocities ×k, accelerations ×k².
+
+    ``scale`` k may be a CasADi symbol (the min-swing parameter k = T/t_f).
+    """
+
+    base: Any
+    scale: Any
+
+    def state(self, t) -> BaseState:
+        """Position, velocity and acceleration of the scaled base at t [s] (backend-generic)."""
+        k = self.scale
+        s = self.base.state(k * t)
+        return BaseState(s.x, s.y, s.angle, k * s.vx, k * s.vy, k * s.omega, k * k * s.ax, k * k * s.ay, k * k * s.alpha)
+
+
+def absolute_angles_and_rates(q, qdot, base: BaseState) -> tuple[list, list]:
+    """φ_i = β + Σ_{j≤i} s_j q_j and φ̇_i = β̇ + Σ_{j≤i} s_j q̇_j (joint signs of ``tfcli.core.chain``)."""
+    angles, rates = [], []
+    angle, rate = base.angle, base.omega
+    for j in range(len(q)):
+        angle = angle + JOINT_SIGNS[j] * q[j]
+        rate = rate + JOINT_SIGNS[j] * qdot[j]
+        angles.append(angle)
+        rates.append(rate)
+    return angles, rates
+
+
+def device_state_at_toe_off(model, knee_angle: float, knee_velocity: float, friction_Nm: float) -> list[float]:
+    """Device states after the knee has moved at ``knee_velocity`` for 50 ms from rest (NumPy).
+
+    Integrates only the device's state ODE along θk(t) = θ0 + θ̇0·(t − t0) from the
+    device's rest state at θk(−50 ms) (clipped to ≥ 0); for the pneumatic knee this is
+    the quasi-steady chamber pressure difference of the measured toe-off motion (the
+    orifice relaxes the pressures within ~1 ms), with the sealed gas mass conserved.
+    """
+    device = model.device
+    if device is None or not device.state_names:
+        return []
+    from scipy.integrate import solve_ivp
+
+    start = max(0.0, knee_angle - knee_velocity * DEVICE_SETTLING_TIME_S)
+    speed = (knee_angle - start) / DEVICE_SETTLING_TIME_S
+
+    def rates(t, y):
+        return np.asarray(device.state_derivative(start + speed * t, speed, list(y), friction_Nm), dtype=float)
+
+    result = solve_ivp(rates, (0.0, DEVICE_SETTLING_TIME_S), np.asarray(device.initial_state(start), dtype=float),
+                       method="Radau", rtol=1e-8, atol=1e-6)
+    if not result.success:
+        raise ComputationError(f"device state at toe-off: integration failed ({result.message})")
+    return [float(v) for v in result.y[:, -1]]
+
+
+def _state_scales(model) -> list[float]:
+    n, m, e = model.coordinate_count, len(model.muscles), len(model.elastic_indices)
+    device = list(model.device.state_scales) if model.device is not None and model.device.state_names else []
+    return [1.0] * n + [5.0] * n + [1.0] * m + [1.0] * e + device
+
+
+def flexor_indices(model) -> list[int]:
+    """Muscles with a positive hip moment arm at q = 0 (hip flexors)."""
+    kinematics = model.musculotendon_kinematics([0.0] * model.coordinate_count, [0.0] * model.coordinate_count)
+    return [i for i, (_, _, arms) in enumerate(kinematics) if float(arms[0]) > 0.0]
+
+
+# =============================================================================== results
+@dataclass
+class ResimulationCheck:
+    """Forward re-simulation of a collocated solution (explicit ODE, same u(t), friction, x(0)).
+
+    ``deviation`` maps each compared quantity to (re-simulated − collocated) at t_f in SI;
+    ``thigh_error_deg``/``shank_error_deg`` are the terminal absolute-angle deviations.
+    """
+
+    passed: bool
+    tolerance_deg: float
+    thigh_error_deg: float
+    shank_error_deg: float
+    deviation: dict[str, float]
+    integrator: str
+    rtol: float
+    atol: float
+    message: str
+    elapsed_s: float
+    time: np.ndarray = field(default=None, repr=False)
+    states: np.ndarray = field(default=None, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Scalars for reports."""
+        return {
+            "passed": bool(self.passed),
+            "tolerance_deg": self.tolerance_deg,
+            "terminal_thigh_angle_error_deg": self.thigh_error_deg,
+            "terminal_shank_angle_error_deg": self.shank_error_deg,
+            "terminal_deviation": {k: float(v) for k, v in self.deviation.items()},
+            "integrator": self.integrator,
+            "rtol": self.rtol,
+            "atol": self.atol,
+            "message": self.message,
+            "elapsed_s": self.elapsed_s,
+        }
+
+
+@dataclass
+class SwingSolution:
+    """One solved swing problem: the collocation solution, its trajectories and its checks."""
+
+    solution: col.Solution
+    friction_Nm: float
+    duration_s: float
+    energy_J: float  # ∫ Σ metabolic rate dt (NaN for the effort objective)
+    effort: float  # ∫ Σ u² dt [s]
+    objective: float
+    trajectories: dict[str, np.ndarray]
+    resimulation: ResimulationCheck | None
+    label: str = ""
+
+    @property
+    def ipopt_success(self) -> bool:
+        """IPOPT succeeded and the constraints hold (the collocation layer's verdict)."""
+        return bool(self.solution.success)
+
+    @property
+    def converged(self) -> bool:
+        """IPOPT succeeded AND the re-simulation check passed."""
+        return self.ipopt_success and self.resimulation is not None and self.resimulation.passed
+
+    def failure_reason(self) -> str:
+        """Why the solution is not converged ('' when it is)."""
+        if not self.ipopt_success:
+            reason = (f"IPOPT status {self.solution.return_status} (max constraint violation "
+                      f"{self.solution.constraint_violation:.2g}, {self.solution.iterations} iterations)")
+            if "Infeasible" in self.solution.return_status:
+                reason += (": the measured heel-strike state cannot be reached under these bounds — check the muscle "
+                           "parameters (tfswing fit), the knee setting and the targets")
+            return reason
+        if self.resimulation is None:
+            return "not re-simulated"
+        if not self.resimulation.passed:
+            r = self.resimulation
+            return (f"re-simulation check failed: terminal thigh {r.thigh_error_deg:+.2f}°, shank {r.shank_error_deg:+.2f}° "
+                    f"vs tolerance ±{r.tolerance_deg:g}° ({r.message})")
+        return ""
+
+    def summary(self) -> dict[str, Any]:
+        """Scalars for reports."""
+        s = self.solution
+        return {
+            "label": self.label,
+            "converged": self.converged,
+            "ipopt_status": s.return_status,
+            "ipopt_iterations": int(s.iterations),
+            "constraint_violation": float(s.constraint_violation),
+            "friction_Nm": self.friction_Nm,
+            "duration_s": self.duration_s,
+            "energy_J": self.energy_J,
+            "effort_s": self.effort,
+            "objective": self.objective,
+            "objective_terms": dict(s.objective_terms),
+            "regularization_weight": s.regularization_weight,
+            "solve_time_s": s.solve_time_s,
+            "warm_started": bool(s.warm_started),
+            "resimulation": None if self.resimulation is None else self.resimulation.to_dict(),
+        }
+
+
+@dataclass
+class MultiStart:
+    """The seeded multi-start of one problem: all starts, the best converged one, the spread."""
+
+    solutions: list[SwingSolution]
+    best_index: int | None
+    seed: int
+
+    @property
+    def best(self) -> SwingSolution | None:
+        """The lowest-objective converged start (None if none converged)."""
+        return None if self.best_index is None else self.solutions[self.best_index]
+
+    @property
+    def objectives(self) -> list[float]:
+        """Objective of every start (converged or not)."""
+        return [s.objective for s in self.solutions]
+
+    @property
+    def converged(self) -> list[bool]:
+        """Whether each start converged (IPOPT and re-simulation)."""
+        return [s.converged for s in self.solutions]
+
+    @property
+    def objective_spread(self) -> float:
+        """max − min objective over the converged starts (NaN if none)."""
+        good = [s.objective for s in self.solutions if s.converged]
+        return float(max(good) - min(good)) if good else math.nan
+
+    @property
+    def relative_spread(self) -> float:
+        """objective_spread / |best objective|."""
+        best = self.best
+        return self.objective_spread / max(abs(best.objective), 1e-12) if best is not None else math.nan
+
+    def to_dict(self) -> dict[str, Any]:
+        """Summary for reports."""
+        return {
+            "starts": len(self.solutions),
+            "seed": self.seed,
+            "converged_starts": int(sum(self.converged)),
+            "best_index": self.best_index,
+            "objectives": [float(v) for v in self.objectives],
+            "statuses": [s.solution.return_status for s in self.solutions],
+            "converged": [bool(v) for v in self.converged],
+            "frictions_Nm": [float(s.friction_Nm) for s in self.solutions],
+            "durations_s": [float(s.duration_s) for s in self.solutions],
+            "objective_spread": self.objective_spread,
+            "relative_spread": self.relative_spread,
+            "solve_times_s": [float(s.solution.solve_time_s) for s in self.solutions],
+        }
+
+
+@dataclass
+class SweepPoint:
+    """One fixed-friction solve of the sensitivity sweep."""
+
+    friction_Nm: float
+    feasible: bool
+    energy_J: float
+    objective: float
+    status: str
+    iterations: int
+    solve_time_s: float
+    resimulation_passed: bool
+    thigh_error_deg: float
+    shank_error_deg: float
+    attempts: int
+    kind: str = "sweep"  # "sweep" | "feasibility"
+
+
+@dataclass
+class FrictionResult:
+    """Everything ``optimise-friction`` found."""
+
+    optimum: SwingSolution | None
+    multistart: MultiStart
+    sweep: list[SweepPoint]
+    friction_range_Nm: tuple[float, float]
+    band_1pct_Nm: tuple[float, float] | None
+    band_open: tuple[bool, bool]
+    optimum_on_bound: str | None
+    max_feasible_friction_Nm: float | None
+    max_feasible_note: str
+    energy_at_max_feasible_J: float | None
+    targets: SwingTargets
+    settings: SwingSettings
+    smoothing: dict[str, Any]
+    build_time_s: float
+    total_time_s: float
+    problem_size: dict[str, int]
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def converged(self) -> bool:
+        """True when the best free-friction start converged (IPOPT and re-simulation)."""
+        return self.optimum is not None and self.optimum.converged
+
+    @property
+    def energy_increase_at_max_feasible(self) -> float | None:
+        """E(largest feasible friction)/E* − 1 (the seed: +60 % at 4.1 N·m)."""
+        if self.energy_at_max_feasible_J is None or self.optimum is None:
+            return None
+        return self.energy_at_max_feasible_J / self.optimum.energy_J - 1.0
+
+
+@dataclass
+class MinSwingResult:
+    """Everything ``min-swing`` found."""
+
+    optimum: SwingSolution | None
+    multistart: MultiStart
+    normal: SwingSolution | None
+    friction_Nm: float
+    peak_force_ratios: dict[str, float]
+    group_peak_force_ratios: dict[str, float]
+    braking: dict[str, Any]
+    targets: SwingTargets
+    settings: SwingSettings
+    smoothing: dict[str, Any]
+    build_time_s: float
+    total_time_s: float
+    problem_size: dict[str, int]
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def converged(self) -> bool:
+        """True when the best minimum-time start converged (IPOPT and re-simulation)."""
+        return self.optimum is not None and self.optimum.converged
+
+
+# =============================================================================== the problem
+class SwingProblem:
+    """The swing optimal-control problem of one model and one set of targets, built once.
+
+    ``friction_range``: friction free in [lo, hi] (a sweep fixes it per solve through
+    ``Collocation.solve(parameter_values=...)`` on the same NLP); ``free_duration``:
+    minimum time with t_f ∈ duration_bounds_factor·T.
+    """
+
+    def __init__(self, model, targets: SwingTargets, settings: SwingSettings | None = None, *,
+                 friction_range: tuple[float, float] = (0.0, 5.0), free_duration: bool = False,
+                 name: str = "swing"):
+        self.model = model
+        self.targets = targets
+        self.settings = settings or SwingSettings()
+        validate_settings(self.settings)
+        validate_targets(model, targets, self.settings)
+        self.friction_range = (float(friction_range[0]), float(friction_range[1]))
+        self.free_duration = bool(free_duration)
+        self.scaled_base = self.free_duration and self.settings.base_time_scaling == "scaled"
+        self.name = name
+        self._initial_device = device_state_at_toe_off(
+            model, targets.initial_knee_rad, targets.initial_knee_velocity_rad_s,
+            min(max(model.default_friction_Nm, self.friction_range[0]), self.friction_range[1]))
+        self._initial_muscles = self._muscles_at_rest() if self.settings.initial_muscle_state == "rest" else None
+        self.problem = self._build_problem()
+        self._collocation = None
+        self._resimulators: dict[float, Any] = {}
+
+    # ------------------------------------------------------------------ building
+    def _model_at(self, parameters):
+        """The model whose base follows the (possibly time-scaled) hip path for these parameters."""
+        if not self.scaled_base:
+            return self.model
+        return replace(self.model, base_motion=TimeScaledBaseMotion(self.model.base_motion, parameters[1]))
+
+    def _muscles_at_rest(self) -> list[float]:
+        """[a(0) (m), f̃_T(0) (elastic)]: activations at the activation floor, tendon forces in
+        equilibrium at the toe-off pose and lengthening velocity (as the forward simulation's
+        initial state: the lengthening goes to the fibre, so there is no tendon transient)."""
+        model, targets = self.model, self.targets
+        activation = [float(self.settings.activation_bounds[0])] * len(model.muscles)
+        q = [targets.initial_hip_rad, targets.initial_knee_rad]
+        qdot = [targets.initial_hip_velocity_rad_s, targets.initial_knee_velocity_rad_s]
+        kinematics = model.musculotendon_kinematics(q, qdot)
+        tendon = []
+        for i in model.elastic_indices:
+            length, velocity, _ = kinematics[i]
+            tendon.append(float(hill.equilibrium_normalized_tendon_force(model.muscles[i].parameters, activation[i],
+                                                                         float(length), float(velocity))))
+        return activation + tendon
+
+    def _tendon_rates(self, z):
+        return list(z)
+
+    def _build_problem(self) -> col.OptimalControlProblem:
+        model, targets, s = self.model, self.targets, self.settings
+        names = model.state_names
+        n, m, e = model.coordinate_count, len(model.muscles), len(model.elastic_indices)
+        scales = _state_scales(model)
+        initial_q = [targets.initial_hip_rad, targets.initial_knee_rad]
+        initial_qdot = [targets.initial_hip_velocity_rad_s, targets.initial_knee_velocity_rad_s]
+        bound_extension = targets.max_knee_extension_velocity_rad_s
+        joints = s.terminal_constraints == "joints"
+        final_q = [targets.terminal_hip_rad, targets.terminal_knee_rad]
+        final_qdot = [targets.terminal_thigh_velocity_rad_s,
+                      targets.terminal_thigh_velocity_rad_s - targets.terminal_shank_velocity_rad_s]
+        angle_tolerance = math.radians(s.terminal_angle_tolerance_deg)
+        states = []
+        for i, name in enumerate(names):
+            if i < n:
+                low, high = (s.hip_bounds_rad, s.knee_bounds_rad)[i]
+                states.append(col.State(name, low, high, scales[i], initial=initial_q[i],
+                                        final=final_q[i] if joints else None, final_tolerance=angle_tolerance))
+            elif i < 2 * n:
+                low = -s.velocity_bound_rad_s
+                if i == n + 1 and s.knee_velocity_bound == "state":
+                    low = -bound_extension
+                states.append(col.State(name, low, s.velocity_bound_rad_s, scales[i], initial=initial_qdot[i - n],
+                                        final=final_qdot[i - n] if joints else None,
+                                        final_tolerance=s.terminal_velocity_tolerance_rad_s))
+            elif i < 2 * n + m:
+                initial = self._initial_muscles[i - 2 * n] if self._initial_muscles is not None else None
+                states.append(col.State(name, *s.activation_bounds, scales[i], initial=initial, guess=s.guess_excitation))
+            elif i < 2 * n + m + e:
+                initial = self._initial_muscles[i - 2 * n] if self._initial_muscles is not None else None
+                states.append(col.State(name, *s.tendon_force_bounds, scales[i], initial=initial, guess=0.1))
+            else:
+                k = i - (2 * n + m + e)
+                value = self._initial_device[k]
+                states.append(col.State(name, 0.01 * value, 100.0 * value, scales[i], initial=value))
+        controls = tuple(col.Control(name, *s.excitation_bounds, 1.0, guess=s.guess_excitation) for name in model.control_names)
+        rate = s.tendon_force_rate_bound_per_s
+        algebraics = tuple(col.Control(f"tendon_force_rate_{model.muscles[i].name}", -rate, rate, 10.0, guess=0.0)
+                           for i in model.elastic_indices)
+        low_friction, high_friction = self.friction_range
+        friction_guess = min(max(model.default_friction_Nm, low_friction), high_friction)
+        parameters = [col.Parameter(FRICTION, low_friction, high_friction, max(1.0, high_friction / 2), guess=friction_guess)]
+        duration = targets.duration_s
+        if self.free_duration:
+            low_factor, high_factor = s.duration_bounds_factor
+            final_time = col.FinalTime(low_factor * duration, high_factor * duration, scale=duration, guess=duration)
+            if self.scaled_base:
+                parameters.append(col.Parameter(TIME_SCALE, 1.0 / high_factor, 1.0 / low_factor, 1.0, guess=1.0))
+        else:
+            final_time = duration
+
+        def dynamics(t, x, u, z, p):
+            return self._model_at(p).implicit_derivatives(t, x, u, self._tendon_rates(z), [p[0]])[0]
+
+        def residual(t, x, u, z, p):
+            return self._model_at(p).implicit_derivatives(t, x, u, self._tendon_rates(z), [p[0]])[1]
+
+        lagrange = None
+        if s.objective == METABOLIC and not self.free_duration:
+            def lagrange(t, x, u, z, p):
+                return sum(self.metabolic_rates(x, u, z))
+
+        endpoint = self._terminal_constraints() if not joints else []
+        if self.scaled_base:
+            endpoint.append(col.EndpointConstraint(
+                "base_time_scale", lambda tf, x0, xf, p: [p[1] * tf - duration], 0.0, 0.0, duration))
+        paths = []
+        if s.knee_velocity_bound == "path":
+            paths.append(col.PathConstraint("knee_extension_velocity", lambda t, x, u, z, p: [-x[n + 1]],
+                                            -math.inf, bound_extension, 5.0))
+        mayer = (lambda tf, xf, p: tf) if self.free_duration else None
+        objective_scale = duration if self.free_duration else 1.0
+        return col.OptimalControlProblem(
+            states=tuple(states), controls=controls, dynamics=dynamics, final_time=final_time,
+            parameters=tuple(parameters), algebraics=algebraics, residual=residual if algebraics else None,
+            path_constraints=tuple(paths), endpoint_constraints=tuple(endpoint), lagrange=lagrange, mayer=mayer,
+            regularization_weight=s.regularization_weight, objective_scale=objective_scale, name=self.name,
+        )
+
+    def _terminal_constraints(self) -> list:
+        targets, s = self.targets, self.settings
+        n = self.model.coordinate_count
+        angle_tolerance = math.radians(s.terminal_angle_tolerance_deg)
+        velocity_tolerance = s.terminal_velocity_tolerance_rad_s
+        wanted = (targets.terminal_thigh_rad, targets.terminal_shank_rad,
+                  targets.terminal_thigh_velocity_rad_s, targets.terminal_shank_velocity_rad_s)
+
+        def terminal(index):
+            def function(tf, x0, xf, p):
+                base = self._model_at(p).base_motion.state(tf)
+                angles, rates = absolute_angles_and_rates(xf[:n], xf[n:2 * n], base)
+                return [(angles + rates)[index] - wanted[index]]
+            return function
+
+        labels = ("terminal_thigh_angle", "terminal_shank_angle", "terminal_thigh_velocity", "terminal_shank_velocity")
+        tolerances = (angle_tolerance, angle_tolerance, velocity_tolerance, velocity_tolerance)
+        scales = (0.1, 0.1, 1.0, 1.0)
+        return [col.EndpointConstraint(label, terminal(i), -tol, tol, scale)
+                for i, (label, tol, scale) in enumerate(zip(labels, tolerances, scales))]
+
+    def metabolic_rates(self, x, u, z) -> list:
+        """Bhargava 2004 smoothed rate [W] of every muscle at one point (implicit tendon rates z)."""
+        model = self.model
+        blocks = model.split_state(x)
+        kinematics = model.musculotendon_kinematics(blocks["q"], blocks["qdot"])
+        elastic = {index: k for k, index in enumerate(model.elastic_indices)}
+        rates = []
+        for i, muscle in enumerate(model.muscles):
+            length, velocity, _ = kinematics[i]
+            activation = blocks["activation"][i]
+            if i in elastic:
+                k = elastic[i]
+                state = hill.muscle_state(muscle.parameters, activation, length, velocity, blocks["tendon_force"][k], z[k])
+            else:
+                state = hill.muscle_state(muscle.parameters, activation, length, velocity)
+            rates.append(bhargava2004_smoothed(muscle.parameters, u[i], activation, state, muscle.slow_twitch_fraction,
+                                               self.settings.metabolics).total_W)
+        return rates
+
+    @property
+    def collocation(self) -> col.Collocation:
+        """The transcribed NLP (built on first use, then reused for every solve)."""
+        if self._collocation is None:
+            s = self.settings
+            options = col.CollocationOptions(
+                mesh_intervals=s.mesh_intervals, tolerance=s.ipopt_tolerance, constraint_tolerance=s.constraint_tolerance,
+                max_iterations=s.max_iterations, control_midpoints=s.control_midpoints)
+            self._collocation = col.Collocation(self.problem, options)
+        return self._collocation
+
+    def size(self) -> dict[str, int]:
+        """NLP size: variables, constraints, mesh intervals, states, controls, algebraics."""
+        c = self.collocation
+        p = self.problem
+        return {"variables": c.variable_count, "constraints": c.constraint_count, "mesh_intervals": c.options.mesh_intervals,
+                "states": len(p.states), "controls": len(p.controls), "algebraics": len(p.algebraics)}
+
+    # ------------------------------------------------------------------ guesses
+    def guess(self, excitations: Sequence[float] | float | None = None, friction: float | None = None,
+              duration: float | None = None, points: int = 41) -> col.TrajectoryGuess:
+        """A consistent starting trajectory: joint angles and velocities linear from toe-off to
+        heel strike, activations = the (constant) excitations, tendon forces in static
+        equilibrium along that path, device states at their toe-off values, tendon-force
+        rates their finite-difference derivatives."""
+        model, targets = self.model, self.targets
+        m = len(model.muscles)
+        if excitations is None:
+            excitations = self.settings.guess_excitation
+        u = np.broadcast_to(np.asarray(excitations, dtype=float), (m,)).copy()
+        end = duration if duration is not None else targets.duration_s
+        time = np.linspace(0.0, end, points)
+        tau = time / end
+        q = [targets.initial_hip_rad + (targets.terminal_hip_rad - targets.initial_hip_rad) * tau,
+             targets.initial_knee_rad + (targets.terminal_knee_rad - targets.initial_knee_rad) * tau]
+        terminal_knee_velocity = targets.terminal_thigh_velocity_rad_s - targets.terminal_shank_velocity_rad_s
+        qdot = [targets.initial_hip_velocity_rad_s + (targets.terminal_thigh_velocity_rad_s - targets.initial_hip_velocity_rad_s) * tau,
+                targets.initial_knee_velocity_rad_s + (terminal_knee_velocity - targets.initial_knee_velocity_rad_s) * tau]
+        kinematics = model.musculotendon_kinematics(q, [np.zeros_like(time)] * 2)
+        states = {}
+        names = model.state_names
+        for j in range(2):
+            states[names[j]] = q[j]
+            states[names[2 + j]] = qdot[j]
+        for i in range(m):
+            states[names[4 + i]] = np.full(points, u[i])
+        algebraics = {}
+        for k, i in enumerate(model.elastic_indices):
+            length = kinematics[i][0]
+            force = np.asarray(hill.equilibrium_normalized_tendon_force(model.muscles[i].parameters, u[i], length), dtype=float)
+            states[names[4 + m + k]] = force
+            algebraics[f"tendon_force_rate_{model.muscles[i].name}"] = np.gradient(force, time)
+        for k, value in enumerate(self._initial_device):
+            states[names[4 + m + len(model.elastic_indices) + k]] = np.full(points, value)
+        controls = {name: np.full(points, u[i]) for i, name in enumerate(model.control_names)}
+        parameters = {FRICTION: friction if friction is not None else self.problem.parameters[0].guess}
+        if self.scaled_base:
+            parameters[TIME_SCALE] = targets.duration_s / end
+        return col.TrajectoryGuess(time=time, states=states, controls=controls, algebraics=algebraics,
+                                   parameters=parameters, final_time=end if self.free_duration else None)
+
+    def random_guesses(self, count: int, seed: int) -> list[col.TrajectoryGuess]:
+        """``count`` seeded guesses: each excitation constant at U(random_excitation_range),
+        friction U(range) (when free), t_f U(duration bounds) (min-swing)."""
+        rng = np.random.default_rng(seed)
+        low, high = self.settings.random_excitation_range
+        guesses = []
+        for _ in range(count):
+            excitations = rng.uniform(low, high, len(self.model.muscles))
+            friction = float(rng.uniform(*self.friction_range))
+            duration = None
+            if self.free_duration:
+                factor_low, factor_high = self.settings.duration_bounds_factor
+                duration = float(rng.uniform(max(factor_low, 0.7), min(factor_high, 1.1)) * self.targets.duration_s)
+            guesses.append(self.guess(excitations, friction, duration))
+        return guesses
+
+    # ------------------------------------------------------------------ solving
+    def solve(self, guess: Any = None, friction: float | None = None, label: str = "",
+              resimulate: bool = True) -> SwingSolution:
+        """Solve once (friction fixed at ``friction`` when given, else free in the range)."""
+        if guess is None:
+            guess = self.guess(friction=friction)
+        values = {FRICTION: float(friction)} if friction is not None else None
+        solution = self.collocation.solve(guess, parameter_values=values)
+        return self.evaluate(solution, label=label, resimulate=resimulate)
+
+    def evaluate(self, solution: col.Solution, label: str = "", resimulate: bool = True) -> SwingSolution:
+        """Trajectories, energy and (when IPOPT succeeded) the re-simulation check of a solution."""
+        trajectories = self.trajectories(solution)
+        friction = float(solution.parameters[FRICTION])
+        time = trajectories["time_s"]
+        effort = float(np.trapezoid(np.sum(solution.controls ** 2, axis=1), time)) if hasattr(np, "trapezoid") else \
+            float(np.trapz(np.sum(solution.controls ** 2, axis=1), time))
+        energy = float(solution.objective_terms["lagrange"]) if self.problem.lagrange is not None else math.nan
+        check = self.resimulate(solution) if (resimulate and solution.success) else None
+        return SwingSolution(solution, friction, float(solution.final_time - solution.initial_time), energy, effort,
+                             float(solution.objective), trajectories, check, label)
+
+    # ------------------------------------------------------------------ outputs
+    def trajectories(self, solution: col.Solution) -> dict[str, np.ndarray]:
+        """Node trajectories (SI, unit in the name): angles, velocities, excitations,
+        activations, tendon forces, metabolic rates, device states and moments."""
+        model = self.model
+        x = [solution.states[:, i] for i in range(solution.states.shape[1])]
+        u = [solution.controls[:, i] for i in range(solution.controls.shape[1])]
+        z = [solution.algebraics[:, i] for i in range(solution.algebraics.shape[1])]
+        time = solution.time
+        parameters = [solution.parameters[name] for name in solution.parameter_names]
+        scaled = self._model_at(parameters)
+        base = scaled.base_motion.state(time)
+        blocks = model.split_state(x)
+        angles, rates = absolute_angles_and_rates(blocks["q"], blocks["qdot"], base)
+        result = {"time_s": time,
+                  "hip_flexion_rad": blocks["q"][0], "knee_flexion_rad": blocks["q"][1],
+                  "hip_velocity_rad_s": blocks["qdot"][0], "knee_velocity_rad_s": blocks["qdot"][1],
+                  "thigh_angle_rad": np.asarray(angles[0]) + 0 * time, "shank_angle_rad": np.asarray(angles[1]) + 0 * time,
+                  "thigh_velocity_rad_s": np.asarray(rates[0]) + 0 * time, "shank_velocity_rad_s": np.asarray(rates[1]) + 0 * time}
+        forces, _ = model.muscle_forces(blocks["q"], blocks["qdot"], blocks["activation"], blocks["tendon_force"])
+        rates_W = self.metabolic_rates(x, u, z)
+        for i, muscle in enumerate(model.muscles):
+            result[f"excitation_{muscle.name}"] = u[i]
+            result[f"activation_{muscle.name}"] = blocks["activation"][i]
+            result[f"force_{muscle.name}_N"] = np.asarray(forces[i], dtype=float) + 0 * time
+            result[f"metabolic_rate_{muscle.name}_W"] = np.asarray(rates_W[i], dtype=float) + 0 * time
+        friction = solution.parameters[FRICTION]
+        if model.device is not None:
+            for k, name in enumerate(model.device_state_names):
+                result[name] = blocks["device"][k]
+            parts = model.device.moment_components(blocks["q"][1], blocks["qdot"][1], blocks["device"], friction)
+            total = 0.0 * time
+            for part, value in parts.items():
+                result[f"device_{part}_moment_Nm"] = np.asarray(value, dtype=float) + 0 * time
+                total = total + result[f"device_{part}_moment_Nm"]
+            result["device_moment_Nm"] = total
+        result["knee_extension_velocity_rad_s"] = -blocks["qdot"][1]
+        return result
+
+    # ------------------------------------------------------------------ re-simulation
+    def _compiled(self, parameters: tuple):
+        """The forward integrator's compiled dynamics (``tfcli.methods.forward.CompiledDynamics``)
+        of the model these parameters describe (the time-scaled hip path in min-swing)."""
+        from tfcli.methods.forward import CompiledDynamics
+
+        key = tuple(round(float(v), 12) for v in parameters[1:]) if self.scaled_base else ()
+        if key not in self._resimulators:
+            model = self._model_at([float(v) for v in parameters]) if self.scaled_base else self.model
+            self._resimulators = {key: CompiledDynamics(model)}  # one at a time: the time scale changes per solve
+        return self._resimulators[key]
+
+    def resimulate(self, solution: col.Solution) -> ResimulationCheck:
+        """Integrate the explicit ODE (``LimbModel.derivatives`` through the forward
+        integrator's compiled dynamics; scipy Radau, absolute tolerance scaled per state as
+        ``tfcli.methods.forward``) from the solution's x(0) with its excitations (the
+        collocation's own interpolant: linear between nodes for interpolated midpoints,
+        the Hermite–Simpson quadratic otherwise) and friction; compare the terminal
+        thigh/shank angles and every terminal state with the collocated ones."""
+        from scipy.integrate import solve_ivp
+
+        from tfcli.methods.forward import state_scales
+
+        s = self.settings
+        parameters = tuple(float(solution.parameters[name]) for name in solution.parameter_names)
+        compiled = self._compiled(parameters)
+        friction = [float(solution.parameters[FRICTION])]
+        t0, tf = solution.initial_time, solution.final_time
+        if solution.method == col.HERMITE_SIMPSON and s.control_midpoints == "free":
+            def excitation(t):
+                return solution.interpolate(t)["controls"]
+        else:
+            nodes, values = solution.time, solution.controls.T
+
+            def excitation(t):
+                return np.array([np.interp(t, nodes, row) for row in values])
+
+        def rhs(t, y):
+            compiled.set_inputs(excitation(t), friction)
+            return compiled.rhs(t, y)
+
+        def jac(t, y):
+            compiled.set_inputs(excitation(t), friction)
+            return compiled.jacobian(t, y)
+
+        atol = s.resimulation_atol * state_scales(self.model)
+        clock = _time.perf_counter()
+        with np.errstate(all="ignore"):
+            result = solve_ivp(rhs, (t0, tf), solution.states[0].copy(), method="Radau", jac=jac, rtol=s.resimulation_rtol,
+                               atol=atol, t_eval=solution.time)
+        elapsed = _time.perf_counter() - clock
+        n = self.model.coordinate_count
+        names = self.model.state_names
+        if not result.success or result.y.shape[1] != solution.time.size or not np.all(np.isfinite(result.y)):
+            return ResimulationCheck(False, s.resimulation_tolerance_deg, math.nan, math.nan, {}, "scipy Radau",
+                                     s.resimulation_rtol, s.resimulation_atol, f"integration failed: {result.message}",
+                                     elapsed)
+        final = result.y[:, -1]
+        collocated = solution.states[-1]
+        base = self._model_at(list(parameters)).base_motion.state(tf)
+        sim_angles, sim_rates = absolute_angles_and_rates(list(final[:n]), list(final[n:2 * n]), base)
+        col_angles, col_rates = absolute_angles_and_rates(list(collocated[:n]), list(collocated[n:2 * n]), base)
+        thigh = math.degrees(float(sim_angles[0] - col_angles[0]))
+        shank = math.degrees(float(sim_angles[1] - col_angles[1]))
+        deviation = {"thigh_angle_rad": float(sim_angles[0] - col_angles[0]),
+                     "shank_angle_rad": float(sim_angles[1] - col_angles[1]),
+                     "thigh_velocity_rad_s": float(sim_rates[0] - col_rates[0]),
+                     "shank_velocity_rad_s": float(sim_rates[1] - col_rates[1])}
+        for i, name in enumerate(names):
+            deviation[name] = float(final[i] - collocated[i])
+        passed = abs(thigh) <= s.resimulation_tolerance_deg and abs(shank) <= s.resimulation_tolerance_deg
+        message = "ok" if passed else "terminal angles differ from the collocated ones"
+        return ResimulationCheck(passed, s.resimulation_tolerance_deg, thigh, shank, deviation, "scipy Radau",
+                                 s.resimulation_rtol, s.resimulation_atol, message, elapsed, result.t, result.y.T)
+
+    # ------------------------------------------------------------------ multi-start
+    def multistart(self, starts: int, seed: int = 0, friction: float | None = None,
+                   first_guess: Any = None, progress: Progress | None = None, label: str = "start") -> MultiStart:
+        """Solve from ``starts`` guesses (the first deterministic, the rest seeded random);
+        the best is the lowest objective among the converged ones."""
+        if starts < 1:
+            raise InputError(Problem(_WHERE, "--starts", str(starts), "at least 1 start"))
+        guesses = [first_guess if first_guess is not None else self.guess(friction=friction)]
+        guesses += self.random_guesses(starts - 1, seed)
+        solutions = []
+        for index, guess in enumerate(guesses):
+            result = self.solve(guess, friction=friction, label=f"{label} {index + 1}")
+            solutions.append(result)
+            if progress is not None:
+                verdict = "converged" if result.converged else f"NOT converged ({result.failure_reason()})"
+                progress(f"{label} {index + 1}/{len(guesses)}: objective {result.objective:.5g}, friction "
+                         f"{result.friction_Nm:.3f} N·m, swing {result.duration_s:.3f} s, "
+                         f"{result.solution.iterations} iterations, {result.solution.solve_time_s:.2f} s — {verdict}")
+        good = [i for i, s in enumerate(solutions) if s.converged]
+        best = min(good, key=lambda i: solutions[i].objective) if good else None
+        return MultiStart(solutions, best, seed)
+
+
+# =============================================================================== friction
+def smoothing_widths(model, settings: SwingSettings) -> dict[str, Any]:
+    """The smoothing widths that shape the answer (reported with every result)."""
+    widths: dict[str, Any] = {}
+    if model.device is not None:
+        for key in ("friction_smoothing_rad_per_s", "stop_smoothing_rad", "flow_smoothing_Pa",
+                    "direction_smoothing_rad_per_s", "bumper_smoothing_rad", "table_smoothing_rad"):
+            if key in model.device.parameters:
+                widths[f"device_{key}"] = model.device.parameters[key]
+    metabolics = settings.metabolics
+    widths["metabolic_velocity_smoothing_s_per_m"] = metabolics.velocity_smoothing_s_per_m
+    widths["metabolic_power_smoothing_per_W"] = metabolics.power_smoothing_per_W
+    widths["metabolic_heat_rate_smoothing_per_W"] = metabolics.heat_rate_smoothing_per_W
+    widths["metabolic_fiber_length_smoothing"] = metabolics.fiber_length_smoothing
+    widths["activation_model"] = model.activation.model
+    if model.activation.model == "de_groote":
+        widths["activation_smoothing"] = model.activation.smoothing
+    return widths
+
+
+def _sweep_point(result: SwingSolution, attempts: int, kind: str = "sweep") -> SweepPoint:
+    r = result.resimulation
+    return SweepPoint(result.friction_Nm, result.converged, result.energy_J, result.objective, result.solution.return_status,
+                      int(result.solution.iterations), float(result.solution.solve_time_s),
+                      bool(r is not None and r.passed), math.nan if r is None else r.thigh_error_deg,
+                      math.nan if r is None else r.shank_error_deg, attempts, kind)
+
+
+def solve_fixed_friction(problem: SwingProblem, friction: float, neighbour: SwingSolution | None,
+                         label: str = "", cold_fallback: bool = True) -> tuple[SwingSolution, int]:
+    """Solve at a fixed friction: warm start (primal + multipliers) from the neighbour, then
+    its primal only, then (``cold_fallback``) the default guess; the first converged attempt wins."""
+    attempts = []
+    if neighbour is not None:
+        attempts.append(neighbour.solution)  # same NLP layout: multipliers too
+        attempts.append(primal_guess(neighbour.solution))
+    if cold_fallback or neighbour is None:
+        attempts.append(problem.guess(friction=friction))
+    result = None
+    for count, guess in enumerate(attempts, start=1):
+        result = problem.solve(guess, friction=friction, label=label)
+        if result.converged:
+            return result, count
+    return result, len(attempts)
+
+
+def primal_guess(solution: col.Solution) -> col.TrajectoryGuess:
+    """A solution as a primal-only trajectory guess (nodes and Hermite–Simpson midpoints merged
+    in time order), e.g. to start a problem of another layout from it."""
+    if solution.time_midpoints.size:
+        time = np.concatenate([solution.time, solution.time_midpoints])
+        order = np.argsort(time, kind="stable")
+        stack = lambda nodes, mids: np.concatenate([nodes, mids])[order]
+        time = time[order]
+        states, controls = stack(solution.states, solution.state_midpoints), stack(solution.controls, solution.control_midpoints)
+        algebraics = stack(solution.algebraics, solution.algebraic_midpoints)
+    else:
+        time, states, controls, algebraics = solution.time, solution.states, solution.controls, solution.algebraics
+    return col.TrajectoryGuess(time=time, states=states, controls=controls, algebraics=algebraics,
+                               parameters=dict(solution.parameters), final_time=solution.final_time)
+
+
+def friction_sweep(problem: SwingProblem, frictions: Sequence[float], start: SwingSolution,
+                   progress: Progress | None = None, label: str = "sweep") -> tuple[list[SweepPoint], dict[float, SwingSolution]]:
+    """Energy at each fixed friction, warm-started outwards from ``start`` (the optimum):
+    upwards from the point nearest the optimum, then downwards, each from its converged
+    neighbour. After two consecutive failures in one direction the rest of that direction
+    is not attempted (recorded as not feasible with status 'not attempted')."""
+    frictions = [float(f) for f in frictions]
+    nearest = int(np.argmin(np.abs(np.asarray(frictions) - start.friction_Nm)))
+    points: dict[int, SweepPoint] = {}
+    solved: dict[float, SwingSolution] = {}
+    done = 0
+    for direction in (range(nearest, len(frictions)), range(nearest - 1, -1, -1)):
+        neighbour = start
+        failures = 0
+        for index in direction:
+            friction = frictions[index]
+            if failures >= 2:
+                points[index] = SweepPoint(friction, False, math.nan, math.nan, "not attempted", 0, 0.0, False,
+                                           math.nan, math.nan, 0)
+                continue
+            result, attempts = solve_fixed_friction(problem, friction, neighbour, label=f"sweep {friction:.3f} N·m")
+            points[index] = _sweep_point(result, attempts)
+            done += 1
+            if result.converged:
+                neighbour = result
+                solved[friction] = result
+                failures = 0
+            else:
+                failures += 1
+            if progress is not None:
+                p = points[index]
+                state = f"energy {p.energy_J:.4f} J" if p.feasible else f"no converged solution ({result.failure_reason()})"
+                progress(f"{label} {done}/{len(frictions)}: friction {friction:.3f} N·m — {state}, {p.iterations} iterations, "
+                         f"{p.solve_time_s:.2f} s")
+    return [points[i] for i in range(len(frictions))], solved
+
+
+def band_around_optimum(frictions: Sequence[float], energies: Sequence[float], optimum_friction: float,
+                        optimum_energy: float, fraction: float = 0.01) -> tuple[tuple[float, float], tuple[bool, bool]]:
+    """The friction interval around the optimum where E ≤ (1 + fraction)·E_min.
+
+    E(f) is the piecewise-linear interpolant of the feasible sweep points with the optimum
+    inserted; from the lowest point (the optimum, unless a sweep point undercuts it) the
+    interval is followed left and right to the first crossing of the threshold (linear interpolation between the bracketing points). An
+    edge that reaches the end of the swept range without crossing is 'open' (returned
+    flag True): the band extends at least that far. Infeasible points end the band.
+    """
+    pairs = sorted([(float(f), float(e)) for f, e in zip(frictions, energies)] + [(optimum_friction, optimum_energy)])
+    finite = [i for i, (_, e) in enumerate(pairs) if math.isfinite(e)]
+    index = min(finite, key=lambda i: pairs[i][1])  # the optimum, unless a sweep point undercuts it
+    threshold = (1.0 + fraction) * pairs[index][1]
+
+    def walk(step):
+        i = index
+        while 0 <= i + step < len(pairs):
+            f0, e0 = pairs[i]
+            f1, e1 = pairs[i + step]
+            if not math.isfinite(e1):
+                return f0, False
+            if e1 > threshold:
+                return f0 + (threshold - e0) / (e1 - e0) * (f1 - f0), False
+            i += step
+        return pairs[i][0], True
+
+    low, open_low = walk(-1)
+    high, open_high = walk(+1)
+    return (low, high), (open_low, open_high)
+
+
+def largest_feasible_friction(problem: SwingProblem, last_feasible: SwingSolution, first_infeasible: float | None,
+                              search_limit_Nm: float, resolution_Nm: float, step_Nm: float,
+                              progress: Progress | None = None) -> tuple[float, SwingSolution, list[SweepPoint], str]:
+    """Bisection on feasibility beyond the last feasible friction.
+
+    With no infeasible friction known, frictions beyond are tried in growing steps
+    (step, 2·step, 4·step, …) up to ``search_limit_Nm`` (raising the NLP's upper bound is
+    not needed: the parameter's value is fixed per solve, and the bound of the free
+    problem is irrelevant there). Then bisection until the bracket is below
+    ``resolution_Nm``. Returns (largest feasible friction, its solution, the probes, note).
+    """
+    probes: list[SweepPoint] = []
+    best = last_feasible
+    if first_infeasible is None:
+        step = step_Nm
+        while True:
+            friction = best.friction_Nm + step
+            if friction > search_limit_Nm + 1e-12:
+                return best.friction_Nm, best, probes, f"feasible up to the search limit {search_limit_Nm:g} N·m (no infeasible friction found)"
+            result, attempts = solve_fixed_friction(problem, friction, best, label=f"feasibility {friction:.3f} N·m",
+                                                    cold_fallback=False)
+            probes.append(_sweep_point(result, attempts, "feasibility"))
+            if progress is not None:
+                progress(f"feasibility: friction {friction:.3f} N·m — {'feasible' if result.converged else 'no converged solution'}")
+            if result.converged:
+                best = result
+                step *= 2.0
+            else:
+                first_infeasible = friction
+                break
+    high = first_infeasible
+    while high - best.friction_Nm > resolution_Nm:
+        friction = 0.5 * (best.friction_Nm + high)
+        result, attempts = solve_fixed_friction(problem, friction, best, label=f"feasibility {friction:.3f} N·m",
+                                                cold_fallback=False)
+        probes.append(_sweep_point(result, attempts, "feasibility"))
+        if progress is not None:
+            progress(f"feasibility bisection: friction {friction:.3f} N·m — {'feasible' if result.converged else 'no converged solution'}")
+        if result.converged:
+            best = result
+        else:
+            high = friction
+    note = (f"largest friction with a converged solution; no converged solution found at {high:.3f} N·m "
+            f"(bracket {high - best.friction_Nm:.3f} N·m)")
+    return best.friction_Nm, best, probes, note
+
+
+def _merge_sweeps(first: list[SweepPoint], second: list[SweepPoint]) -> list[SweepPoint]:
+    """Per friction, the converged point with the lower energy of two passes (else the first)."""
+    merged = []
+    for a, b in zip(first, second):
+        if b.feasible and (not a.feasible or b.energy_J < a.energy_J):
+            merged.append(b)
+        else:
+            merged.append(a)
+    return merged
+
+
+def optimise_friction(model, targets: SwingTargets, settings: SwingSettings | None = None, *,
+                      friction_range: tuple[float, float] = (0.0, 5.0), sweep_points: int = 30, starts: int = 3,
+                      seed: int = 0, feasibility_limit_Nm: float = 20.0, feasibility_resolution_Nm: float = 0.05,
+                      max_polish: int = 2, progress: Progress | None = None) -> FrictionResult:
+    """Optimal knee friction for minimum metabolic energy, with the sensitivity sweep.
+
+    1. multi-start of the free-friction problem (``starts`` seeded starts);
+    2. fixed frictions ``linspace(lo, hi, sweep_points)`` warm-started outwards from the
+       optimum (``friction_sweep``) — a sweep of local solutions, each warm start tracking
+       one family of solutions;
+    3. polish: when a sweep point's energy undercuts the optimum by > 0.1 %, the free-friction
+       problem is solved again from that point (the earlier optimum was a local one); an
+       improved optimum is swept again and each friction keeps the lower energy of the two
+       passes (at most ``max_polish`` times);
+    4. the 1 % band (``band_around_optimum``) and the largest feasible friction
+       (``largest_feasible_friction``) from the final sweep.
+    Never raises for non-convergence: the result says ``converged`` False and why.
+    """
+    settings = settings or SwingSettings()
+    validate_friction_range(friction_range, sweep_points)
+    clock = _time.perf_counter()
+    problem = SwingProblem(model, targets, settings, friction_range=friction_range, name="optimise_friction")
+    size = problem.size()
+    build = problem.collocation.build_time_s
+    if progress is not None:
+        progress(f"NLP built: {size['variables']} variables, {size['constraints']} constraints, {build:.2f} s")
+    multistart = problem.multistart(starts, seed, progress=progress, label="start")
+    optimum = multistart.best
+    notes: list[str] = []
+    sweep: list[SweepPoint] = []
+    band, band_open, on_bound = None, (False, False), None
+    max_feasible, max_note, max_energy = None, "not computed (no converged optimum)", None
+    low, high = friction_range
+    if optimum is not None and not sweep_points:
+        max_note = "not computed (no sweep: --sweep 0)"
+    if optimum is not None and sweep_points:
+        frictions = np.linspace(low, high, sweep_points)
+        sweep, solved = friction_sweep(problem, frictions, optimum, progress)
+        for polish in range(max_polish):
+            better = [p for p in sweep if p.feasible and p.energy_J < optimum.energy_J * (1 - 1e-3)]
+            if not better:
+                break
+            lowest = min(better, key=lambda p: p.energy_J)
+            candidate = problem.solve(solved[lowest.friction_Nm].solution, label=f"polish from {lowest.friction_Nm:.3f} N·m")
+            if progress is not None:
+                progress(f"polish {polish + 1}: free friction from the sweep point {lowest.friction_Nm:.3f} N·m "
+                         f"({lowest.energy_J:.5g} J < {optimum.energy_J:.5g} J) → {candidate.friction_Nm:.3f} N·m, "
+                         f"{candidate.energy_J:.5g} J, {'converged' if candidate.converged else 'NOT converged'}")
+            if not (candidate.converged and candidate.energy_J < optimum.energy_J):
+                notes.append(f"a fixed-friction solve at {lowest.friction_Nm:.3f} N·m found a lower energy ({lowest.energy_J:.5g} J "
+                             f"< {optimum.energy_J:.5g} J) but the free-friction solve from it did not improve the optimum: "
+                             "the reported optimum is local")
+                break
+            notes.append(f"the multi-start optimum {optimum.friction_Nm:.3f} N·m ({optimum.energy_J:.5g} J) was local: the "
+                         f"sweep found lower energies; re-optimised from {lowest.friction_Nm:.3f} N·m")
+            optimum = candidate
+            second, solved_again = friction_sweep(problem, frictions, optimum, progress, label=f"sweep pass {polish + 2}")
+            for friction, solution in solved_again.items():
+                if friction not in solved or solution.energy_J < solved[friction].energy_J:
+                    solved[friction] = solution
+            sweep = _merge_sweeps(sweep, second)
+        feasible = [p for p in sweep if p.feasible]
+        if feasible:
+            band, band_open = band_around_optimum([p.friction_Nm for p in sweep],
+                                                  [p.energy_J if p.feasible else math.nan for p in sweep],
+                                                  optimum.friction_Nm, optimum.energy_J)
+        # largest feasible friction: from the highest converged sweep point above the optimum
+        last_index = None
+        for i, point in enumerate(sweep):
+            if point.friction_Nm < optimum.friction_Nm - 1e-12:
+                continue
+            if not point.feasible:
+                break
+            last_index = i
+        start_solution = solved.get(sweep[last_index].friction_Nm, optimum) if last_index is not None else optimum
+        first_bad = sweep[last_index + 1].friction_Nm if last_index is not None and last_index + 1 < len(sweep) else None
+        if last_index is None and sweep:
+            first_bad = next((p.friction_Nm for p in sweep if p.friction_Nm >= optimum.friction_Nm), None)
+        step = (high - low) / max(sweep_points - 1, 1)
+        max_feasible, best_solution, probes, max_note = largest_feasible_friction(
+            problem, start_solution, first_bad, feasibility_limit_Nm, feasibility_resolution_Nm, step, progress)
+        sweep = sorted(sweep + probes, key=lambda p: (p.friction_Nm, p.kind))
+        max_energy = best_solution.energy_J
+    if optimum is not None:
+        tolerance = 1e-3 * max(1.0, high - low)
+        if optimum.friction_Nm <= low + tolerance:
+            on_bound = "lower"
+        elif optimum.friction_Nm >= high - tolerance:
+            on_bound = "upper"
+        if on_bound:
+            notes.append(f"the optimal friction {optimum.friction_Nm:.3f} N·m sits on the {on_bound} bound of the range "
+                         f"[{low:g}, {high:g}] N·m: the true optimum may lie outside it")
+    total = _time.perf_counter() - clock
+    return FrictionResult(optimum, multistart, sweep, (float(low), float(high)), band, band_open, on_bound, max_feasible,
+                          max_note, max_energy, targets, settings, smoothing_widths(model, settings), build, total, size, notes)
+
+
+# =============================================================================== min swing
+def peak_force_ratios(fast: SwingSolution, normal: SwingSolution, model, groups: dict[str, Sequence[str]] | None = None
+                      ) -> tuple[dict[str, float], dict[str, float]]:
+    """Peak tendon force of each muscle (and of each group's summed force) in the fast swing
+    divided by that in the normal-speed swing."""
+    ratios, group_ratios = {}, {}
+    for muscle in model.muscles:
+        key = f"force_{muscle.name}_N"
+        ratios[muscle.name] = float(np.max(fast.trajectories[key]) / max(np.max(normal.trajectories[key]), 1e-9))
+    for group, members in (groups or {}).items():
+        fast_sum = sum(fast.trajectories[f"force_{name}_N"] for name in members)
+        normal_sum = sum(normal.trajectories[f"force_{name}_N"] for name in members)
+        group_ratios[group] = float(np.max(fast_sum) / max(np.max(normal_sum), 1e-9))
+    return ratios, group_ratios
+
+
+def flexor_braking(result: SwingSolution, model, settings: SwingSettings, extension_threshold_deg: float = 2.0,
+                   window_s: float = 0.15) -> dict[str, Any]:
+    """When the hip flexors fire to brake before full knee extension (seed 000 Fig. 5).
+
+    Full extension: the first time after peak knee flexion that the knee comes within
+    max(``extension_threshold_deg``, final knee angle + 1°) of straight (heel strike may
+    come a few degrees short of 0°). Braking burst: the largest local maximum of the mean
+    flexor excitation (flexors = positive hip moment arm at q = 0) within ``window_s``
+    before full extension that rises above floor + 25 % of (early-swing peak − floor)
+    after having dipped below it; reported with its onset and peak times, the summed
+    flexor force there and the knee extension velocity around it (the terminal-impact
+    bound is what makes the braking necessary).
+    """
+    trajectories = result.trajectories
+    time = trajectories["time_s"]
+    knee = trajectories["knee_flexion_rad"]
+    peak_index = int(np.argmax(knee))
+    threshold = max(math.radians(extension_threshold_deg), float(knee[-1]) + math.radians(1.0))
+    extended = np.nonzero(knee[peak_index:] <= threshold)[0]
+    flexors = flexor_indices(model)
+    info: dict[str, Any] = {"flexors": [model.muscles[i].name for i in flexors], "full_extension_s": None, "burst": False,
+                            "full_extension_threshold_deg": math.degrees(threshold)}
+    if not flexors or not extended.size:
+        info["note"] = "no hip flexors" if not flexors else "the knee does not reach full extension within the swing"
+        return info
+    extension_index = peak_index + int(extended[0])
+    info["full_extension_s"] = float(time[extension_index])
+    excitation = sum(trajectories[f"excitation_{model.muscles[i].name}"] for i in flexors) / len(flexors)
+    floor = settings.excitation_bounds[0]
+    early_peak = float(np.max(excitation[: max(peak_index, 1) + 1]))
+    level = floor + 0.25 * max(early_peak - floor, 0.0)
+    window = np.nonzero((time >= time[extension_index] - window_s) & (time <= time[extension_index]))[0]
+    if not window.size:
+        info["note"] = "no mesh point in the window before full extension"
+        return info
+    dipped = np.nonzero(excitation[: window[0] + 1] < level)[0]
+    peak = window[int(np.argmax(excitation[window]))]
+    if not dipped.size or excitation[peak] <= level:
+        info["note"] = "no separate flexor burst before full extension"
+        return info
+    onset = peak
+    while onset > 0 and excitation[onset - 1] > level:
+        onset -= 1
+    force = sum(trajectories[f"force_{model.muscles[i].name}_N"] for i in flexors)
+    velocity = trajectories["knee_extension_velocity_rad_s"]
+    near = np.abs(time - time[peak]) <= 0.02 + 1e-12
+    info.update({"burst": True, "onset_s": float(time[onset]), "peak_s": float(time[peak]),
+                 "peak_mean_flexor_excitation": float(excitation[peak]), "flexor_force_at_peak_N": float(force[peak]),
+                 "lead_before_full_extension_s": float(time[extension_index] - time[peak]),
+                 "max_knee_extension_velocity_near_peak_rad_s": float(np.max(velocity[near]))})
+    return info
+
+
+def min_swing(model, targets: SwingTargets, settings: SwingSettings | None = None, *, friction_Nm: float | None = None,
+              starts: int = 3, seed: int = 0, muscle_groups: dict[str, Sequence[str]] | None = None,
+              progress: Progress | None = None) -> MinSwingResult:
+    """Shortest swing with the friction fixed (default the model's setting), plus the
+    normal-speed (metabolic, t_f = T) solution at the same friction for the force ratios.
+
+    The normal-speed problem is solved first; its solution is the first guess of the
+    minimum-time multi-start (the other starts are seeded random).
+    """
+    settings = settings or SwingSettings()
+    friction = model.default_friction_Nm if friction_Nm is None else float(friction_Nm)
+    if not (math.isfinite(friction) and friction >= 0):
+        raise InputError(Problem(_WHERE, "--friction", repr(friction_Nm), "a friction ≥ 0 N·m"))
+    clock = _time.perf_counter()
+    normal_settings = replace(settings, objective=METABOLIC)
+    normal_problem = SwingProblem(model, targets, normal_settings, friction_range=(friction, friction), name="normal_swing")
+    if progress is not None:
+        progress("normal-speed swing (minimum metabolic energy, measured duration)")
+    normal_start = normal_problem.multistart(1, seed, friction=friction, progress=progress, label="normal")
+    normal = normal_start.best
+    fast_problem = SwingProblem(model, targets, settings, friction_range=(friction, friction), free_duration=True,
+                                name="min_swing")
+    size = fast_problem.size()
+    build = fast_problem.collocation.build_time_s
+    first = primal_guess(normal.solution) if normal is not None else None
+    if first is not None and fast_problem.scaled_base:
+        first.parameters[TIME_SCALE] = 1.0
+    multistart = fast_problem.multistart(starts, seed, friction=friction, first_guess=first, progress=progress, label="min-swing start")
+    optimum = multistart.best
+    notes: list[str] = []
+    ratios, group_ratios, braking = {}, {}, {}
+    if optimum is not None and normal is not None:
+        ratios, group_ratios = peak_force_ratios(optimum, normal, model, muscle_groups)
+    elif optimum is not None:
+        notes.append("the normal-speed solution did not converge: no peak-force ratios")
+    if optimum is not None:
+        braking = flexor_braking(optimum, model, settings)
+    total = _time.perf_counter() - clock
+    return MinSwingResult(optimum, multistart, normal, friction, ratios, group_ratios, braking, targets, settings,
+                          smoothing_widths(model, settings), build, total, size, notes)
+
+
+def raise_if_not_converged(result: FrictionResult | MinSwingResult, what: str) -> None:
+    """``ComputationError`` (exit 1) with every start's reason unless the best solution converged."""
+    if result.converged:
+        return
+    reasons = [f"start {i + 1}: {s.failure_reason()}" for i, s in enumerate(result.multistart.solutions)]
+    raise ComputationError(f"{what} did not converge — no result. " + "; ".join(reasons))
