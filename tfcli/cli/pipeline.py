@@ -121,6 +121,46 @@ def simulate_step(subject_folder: Path, out_dir: Path, settings: dict, upstream:
     return StepResult(outputs=outputs, summary=summary, figures=figures)
 
 
+def _amputee(subject_folder: Path) -> bool:
+    from tfcli.io.loader import load_subject
+
+    return load_subject(subject_folder).prosthesis is not None
+
+
+def friction_step(subject_folder: Path, out_dir: Path, settings: dict, upstream: dict) -> StepResult:
+    """``tfswing optimise-friction``; not applicable to an intact limb (no knee device)."""
+    if not _amputee(subject_folder):
+        return StepResult(message="not applicable: intact limb, no prosthetic knee friction")
+    _run_command("optimise_friction", "optimise_friction", [str(subject_folder), "--out", str(out_dir.parent), "--quiet"])
+    document = _read_yaml(out_dir / "friction.yaml")
+    outputs, figures = _outputs(out_dir, ("friction.yaml", "friction_sweep.csv", "friction_trajectory.csv", "friction*.png"))
+    band = document.get("band_1pct_Nm") or [None, None]
+    summary = {
+        "optimal_friction_Nm": _scalar(document.get("optimal_friction_Nm")),
+        "energy_J": _scalar(document.get("energy_J")),
+        "band_lo_Nm": _scalar(band[0]),
+        "band_hi_Nm": _scalar(band[1]),
+        "max_feasible_friction_Nm": _scalar(document.get("max_feasible_friction_Nm")),
+        "converged_friction": _scalar(document.get("converged")),
+    }
+    return StepResult(outputs=outputs, summary=summary, figures=figures)
+
+
+def min_swing_step(subject_folder: Path, out_dir: Path, settings: dict, upstream: dict) -> StepResult:
+    """``tfswing min-swing`` at the subject's friction; not applicable to an intact limb."""
+    if not _amputee(subject_folder):
+        return StepResult(message="not applicable: intact limb, no prosthesis")
+    _run_command("min_swing", "min_swing", [str(subject_folder), "--out", str(out_dir.parent), "--quiet"])
+    document = _read_yaml(out_dir / "min_swing.yaml")
+    outputs, figures = _outputs(out_dir, ("min_swing.yaml", "min_swing_trajectory.csv", "min_swing*.png"))
+    summary = {
+        "min_swing_s": _scalar(document.get("min_swing_s")),
+        "measured_swing_s": _scalar(document.get("measured_swing_s")),
+        "converged_min_swing": _scalar(document.get("converged")),
+    }
+    return StepResult(outputs=outputs, summary=summary, figures=figures)
+
+
 STEPS = (
     Step("fit", fit_step, (), input_globs(*SUBJECT_FILES), version="1", description="Hill parameters from isometric curves"),
     Step("kinematics", kinematics_step, (), input_globs(*SUBJECT_FILES), version="1", description="swing kinematics"),
@@ -128,6 +168,10 @@ STEPS = (
          description="inverse dynamics and static optimisation"),
     Step("simulate", simulate_step, ("fit", "kinematics"), input_globs(*SUBJECT_FILES), version="1",
          description="forward simulation of the swing"),
+    Step("friction", friction_step, ("fit", "kinematics"), input_globs(*SUBJECT_FILES), version="1",
+         description="knee friction minimising metabolic energy"),
+    Step("min-swing", min_swing_step, ("fit", "kinematics"), input_globs(*SUBJECT_FILES), version="1",
+         description="minimum swing duration"),
 )
 
 
