@@ -133,7 +133,11 @@ def test_truth_agrees_with_what_the_folder_says(subjects):
         if subject.is_amputee:
             device = truth["device"]
             assert subject.prosthesis.device.template == device["template"]
-            assert subject.prosthesis.device.parameters == pytest.approx(device["parameters"])
+            parameters = subject.prosthesis.device.parameters
+            assert sorted(parameters) == sorted(device["parameters"])
+            for key, value in device["parameters"].items():  # tables are lists: compare element-wise
+                np.testing.assert_allclose(np.asarray(parameters[key], dtype=float), np.asarray(value, dtype=float),
+                                           rtol=1e-6, atol=0.0, err_msg=key)
             assert subject.prosthesis.friction_Nm == pytest.approx(device["friction_Nm"])
             assert subject.isometric.hip_angle_rad == pytest.approx(np.radians(truth["isometric"]["hip_angle_deg"]), abs=1e-12)
 
