@@ -1,0 +1,91 @@
+"""The real pipeline steps through the batch engine: same numbers with 1 and 2 workers and
+on a Dask LocalCluster; a broken subject fails alone; a second run reuses every step.
+
+Uses the fast, deterministic steps (fit is seeded; kinematics and inverse are direct
+computations) on two bundled subjects copied into tmp_path.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import shutil
+from pathlib import Path
+
+import pytest
+
+from tfcli.cli.pipeline import register_all
+from tfcli.methods.batch import resolve_steps, run_batch
+
+ROOT = Path(__file__).resolve().parents[1]
+STEPS = ["fit", "kinematics", "inverse"]
+
+
+def _subjects(tmp_path: Path) -> list[Path]:
+    folder = tmp_path / "subjects"
+    for name in ("TF01", "HEALTHY01"):
+        shutil.copytree(ROOT / "subjects" / name, folder / name)
+    return sorted(p for p in folder.iterdir())
+
+
+def _summary(path: Path) -> dict[str, dict[str, str]]:
+    with open(path, newline="") as handle:
+        return {row["subject"]: row for row in csv.DictReader(handle)}
+
+
+def _assert_same_numbers(first: dict, second: dict) -> None:
+    assert sorted(first) == sorted(second)
+    for subject, row in first.items():
+        for key, value in row.items():
+            if key.endswith("time_s") or key == "total_time_s":
+                continue
+            other = second[subject][key]
+            try:
+                a, b = float(value), float(other)
+            except ValueError:
+                assert value == other, (subject, key)
+                continue
+            assert (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=1e-9, abs=1e-12), (subject, key)
+
+
+@pytest.mark.slow
+def test_pipeline_same_numbers_with_one_and_two_workers_and_dask(tmp_path):
+    register_all()
+    subjects = _subjects(tmp_path)
+    steps = resolve_steps(STEPS)
+    one = run_batch(subjects, steps, tmp_path / "one", workers=1, progress=lambda event: None)
+    two = run_batch(subjects, steps, tmp_path / "two", workers=2, progress=lambda event: None)
+    assert one.exit_code == 0 and two.exit_code == 0
+    _assert_same_numbers(_summary(one.summary_csv), _summary(two.summary_csv))
+    row = _summary(one.summary_csv)["TF01"]
+    assert float(row["fit_r2"]) >= 0.95 and row["converged_fit"] == "True"
+    assert 0.45 < float(row["swing_duration_s"]) < 0.50  # the synthetic truth: 0.48 s
+
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        with distributed.Client(cluster) as client:
+            dask = run_batch(subjects, steps, tmp_path / "dask", scheduler=client, progress=lambda event: None)
+    assert dask.exit_code == 0
+    _assert_same_numbers(_summary(one.summary_csv), _summary(dask.summary_csv))
+
+    again = run_batch(subjects, steps, tmp_path / "one", workers=1, progress=lambda event: None)
+    assert again.counts()["up_to_date"] == len(subjects) * len(STEPS)
+
+
+@pytest.mark.slow
+def test_pipeline_broken_subject_fails_alone(tmp_path):
+    register_all()
+    subjects = _subjects(tmp_path)
+    broken = subjects[0].parent / "BROKEN"
+    shutil.copytree(subjects[0], broken)
+    text = (broken / "subject.yaml").read_text()
+    (broken / "subject.yaml").write_text(text.replace("id: HEALTHY01", "id: BROKEN").replace("mass_kg: 75.0", "mass_kg: -75.0")
+                                        .replace('id: "HEALTHY01"', 'id: "BROKEN"'))
+    result = run_batch(sorted(subjects + [broken]), resolve_steps(["kinematics"]), tmp_path / "out", workers=2,
+                       progress=lambda event: None)
+    assert result.exit_code == 1
+    failed = {failure.subject for failure in result.failures}
+    assert failed == {"BROKEN"}
+    assert "mass_kg" in result.failure_table()
+    rows = _summary(result.summary_csv)
+    assert rows["TF01"]["kinematics_status"] == "ok" and rows["HEALTHY01"]["kinematics_status"] == "ok"
