@@ -556,11 +556,29 @@ def analyse_swing(model: LimbModel, motion: SwingMotion, options: InverseOptions
     notes += actuators.notes
     muscle_passive = actuators.passive_moment_Nm
     target = net - device - passive - muscle_passive
-    optimisation = solve_static_optimisation(actuators.moment_per_activation, target, match_tolerance_Nm=options.match_tolerance_Nm)
+    # A joint no actuator crosses (the knee of a residual limb with a passive device) is not part
+    # of the match: its target moment is what the device model leaves unexplained, reported as
+    # that joint's residual, but it does not make every frame "unmatched".
     names = COORDINATE_NAMES[:size]
+    actuated = [j for j in range(size) if np.any(actuators.moment_arms_m[:, j, :] != 0.0)]
+    if actuated:
+        solved = solve_static_optimisation(actuators.moment_per_activation[:, actuated, :], target[:, actuated],
+                                           match_tolerance_Nm=options.match_tolerance_Nm)
+    else:  # nothing to share out: every joint moment is residual
+        count = actuators.moment_arms_m.shape[2]
+        solved = StaticOptimisationResult(np.zeros((frames, count)), np.zeros((frames, 0)), np.ones(frames, bool),
+                                          np.zeros(frames, bool), np.zeros((frames, 0)), (0, 0), options.match_tolerance_Nm)
+    residual = target.copy()
+    residual[:, actuated] = solved.residual_moment_Nm
+    multipliers = np.zeros((frames, size))
+    multipliers[:, actuated] = solved.multipliers
+    optimisation = replace(solved, residual_moment_Nm=residual, multipliers=multipliers)
     for j, name in enumerate(names):
-        if not np.any(actuators.moment_arms_m[:, j, :] != 0.0) and np.max(np.abs(target[:, j])) > options.match_tolerance_Nm:
-            notes.append(f"no actuator crosses the {name}: its whole moment ({np.max(np.abs(target[:, j])):.3g} N·m peak) is residual")
+        if j not in actuated and np.max(np.abs(target[:, j])) > options.match_tolerance_Nm:
+            rms = float(np.sqrt(np.mean(target[:, j] ** 2)))
+            notes.append(f"no actuator crosses the {name}: its moment beyond the device and passive moments "
+                         f"(RMS {rms:.3g} N·m, peak {np.max(np.abs(target[:, j])):.3g} N·m) is residual, outside the "
+                         "static-optimisation match")
     unmatched = int(np.sum(~optimisation.matched))
     if unmatched:
         worst = np.max(np.abs(optimisation.residual_moment_Nm), axis=0)
