@@ -22,10 +22,8 @@ import opensim as osim
 COORDINATES = ("base_rz", "base_tx", "base_ty", "hip", "knee")
 
 
-def build_model(data, with_path):
-    model = osim.Model()
-    model.setName("tfswing_chain_check")
-    model.setGravity(osim.Vec3(0.0, -data["gravity"], 0.0))
+def add_bodies(model, data):
+    """A massless-ish pelvis and the data's segments as OpenSim bodies; returns (pelvis, bodies by name)."""
     pelvis = osim.Body("pelvis", 1.0, osim.Vec3(0.0), osim.Inertia(0.01, 0.01, 0.01))
     bodies = {"pelvis": pelvis}
     for segment in data["segments"]:
@@ -37,6 +35,14 @@ def build_model(data, with_path):
         )
     for body in bodies.values():
         model.addBody(body)
+    return pelvis, bodies
+
+
+def build_model(data, with_path):
+    model = osim.Model()
+    model.setName("tfswing_chain_check")
+    model.setGravity(osim.Vec3(0.0, -data["gravity"], 0.0))
+    pelvis, bodies = add_bodies(model, data)
     zero = osim.Vec3(0.0)
     base = osim.PlanarJoint("base", model.getGround(), zero, zero, pelvis, zero, zero)
     hip = osim.PinJoint("hip_joint", pelvis, zero, zero, bodies["thigh"], zero, zero)

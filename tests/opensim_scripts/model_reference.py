@@ -42,7 +42,7 @@ from pathlib import Path
 import opensim as osim
 
 sys.path.insert(0, str(Path(__file__).parent))
-from chain_reference import mobility_indices  # noqa: E402  (the team's helper: U index of each coordinate)
+from chain_reference import add_bodies, mobility_indices  # noqa: E402  (shared OpenSim model pieces)
 
 COORDINATES = ("base_rz", "base_tx", "base_ty", "hip", "knee")
 BASE_COORDINATES = {"base_rz": "angle", "base_tx": "x", "base_ty": "y"}
@@ -80,17 +80,7 @@ def build_model(data: dict):
     model = osim.Model()
     model.setName("tfswing_model_check")
     model.setGravity(osim.Vec3(0.0, -data["gravity"], 0.0))
-    pelvis = osim.Body("pelvis", 1.0, osim.Vec3(0.0), osim.Inertia(0.01, 0.01, 0.01))
-    bodies = {"pelvis": pelvis}
-    for segment in data["segments"]:
-        inertia = segment["inertia_kgm2"]
-        # only Izz acts in the plane; Ixx = Iyy = Izz keeps the tensor physical
-        bodies[segment["name"]] = osim.Body(
-            segment["name"], segment["mass_kg"], osim.Vec3(segment["com_x_m"], segment["com_y_m"], 0.0),
-            osim.Inertia(inertia, inertia, inertia),
-        )
-    for body in bodies.values():
-        model.addBody(body)
+    pelvis, bodies = add_bodies(model, data)
     zero = osim.Vec3(0.0)
     thigh_length = data["segments"][0]["length_m"]
     base = osim.PlanarJoint("base", model.getGround(), zero, zero, pelvis, zero, zero)
