@@ -46,8 +46,6 @@ def tf_case(scratch: Path):
     from tfcli.cli.new import scaffold
     from tfcli.core.build import build_model
     from tfcli.core.chain import BaseMotion
-    from tfcli.core.paths import path_length
-    from tfcli.core.subject import FittedMuscle
     from tfcli.io.loader import load_subject
     from tfcli.io.simulate_report import read_fitted_muscles
     from tfcli.methods import excitations, forward
@@ -64,13 +62,10 @@ def tf_case(scratch: Path):
         fitted, _ = read_fitted_muscles(fitted_file)
         label += " (fitted)"
     else:
-        reference = build_model(subject)
-        fitted = {}
-        for muscle in reference.muscles:
-            p = muscle.parameters
-            length = float(path_length(muscle.path, [0.0, 0.0]))
-            fitted[muscle.name] = FittedMuscle(muscle.name, p.max_isometric_force_N, p.optimal_fiber_length_m,
-                                               max(0.02, length - p.optimal_fiber_length_m))
+        sys.path.insert(0, str(REPO / "tests"))
+        from stand_in_fit import stand_in_fit
+
+        fitted = stand_in_fit(build_model(subject))
         label += " (stand-in fit)"
     model = build_model(subject, fitted=fitted, base_motion=BaseMotion.piazza_delp_1996())
     schedule = excitations.schedule_for(excitations.PATTERNS["dabiri-2010-amputee"], model.muscle_names)

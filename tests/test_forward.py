@@ -28,11 +28,11 @@ from tfcli.core.chain import BaseMotion, PlanarChain
 from tfcli.core.model import LimbModel
 from tfcli.core.paths import path_length
 from tfcli.core.segments import Segment
-from tfcli.core.subject import FittedMuscle
 from tfcli.errors import ComputationError, InputError
 from tfcli.io.loader import load_subject
 from tfcli.methods import excitations as E
 from tfcli.methods import forward as F
+from stand_in_fit import stand_in_fit  # tests/stand_in_fit.py
 
 REPO = Path(__file__).resolve().parents[1]
 TEMPLATE = REPO / "templates" / "subject"
@@ -42,16 +42,6 @@ GAIT2392 = REPO.parent / "shared" / "data" / "gait2392_thelen2003muscle.osim"
 # --------------------------------------------------------------------------- fixtures
 
 
-def stand_in_fit(model: LimbModel) -> dict[str, FittedMuscle]:
-    """Stand-in for ``tfswing fit``: each tendon slack length puts the fibres at l0 with the hip
-    and knee at 0 (the template's reference lengths leave transected muscles slack)."""
-    fitted = {}
-    for muscle in model.muscles:
-        p = muscle.parameters
-        length = float(path_length(muscle.path, [0.0, 0.0]))
-        fitted[muscle.name] = FittedMuscle(muscle.name, p.max_isometric_force_N, p.optimal_fiber_length_m,
-                                           max(0.02, length - p.optimal_fiber_length_m))
-    return fitted
 
 
 @pytest.fixture(scope="module")
