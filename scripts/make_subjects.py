@@ -453,6 +453,7 @@ class SubjectDesign:
     segments: dict = field(default_factory=dict)
     passive_joint_moments: bool = False
     settings: dict = field(default_factory=dict)
+    late_flexor_burst: bool = False  # a braking flexor burst before full knee extension (seed 000 Fig. 5)
     vertical_amplitude_m: float = 0.045  # amputees vault over the sound limb (healthy: 0.026 m, Piazza & Delp eq. 9)
     notes: list[str] = field(default_factory=list)
 
@@ -502,17 +503,20 @@ def tf01_design(reference: ReferenceModel) -> SubjectDesign:
     return SubjectDesign(
         id="TF01", side="right", sex="male", age_years=19, height_m=height, mass_kg=55.0, residual_length_m=residual,
         prosthesis={
-            # A 32 mm bore and a softer extension-assist spring (1.5 N/mm) instead of the template's
-            # 25 mm and 2.5 N/mm: the knee as set up for this subject's 0.48 s swing (plausible,
-            # not manufacturer's data).
-            "device": {"template": "pneumatic", "overrides": {"piston_area_m2": 0.0008, "spring_stiffness_N_per_m": 1500.0}},
+            # A 32 mm bore, a softer extension-assist spring (1.5 N/mm) and the needle valve opened
+            # to 0.6 mm instead of the template's 25 mm, 2.5 N/mm and 0.5 mm: the knee as set up for
+            # this subject's 0.48 s swing (plausible, not manufacturer's data). Orifice damping grows
+            # about as A³/d⁴: the 32 mm bore damps ~4x the template at 0.5 mm and ~2x at 0.6 mm, which
+            # leaves part of the braking of the shank to the friction and the muscles, as in seed 000.
+            "device": {"template": "pneumatic", "overrides": {"piston_area_m2": 0.0008, "spring_stiffness_N_per_m": 1500.0,
+                                                              "orifice_diameter_m": 0.0006}},
             "friction_Nm": 1.2, "shank_foot_mass_kg": 2.2, "shank_length_m": 0.43, "com_x_m": 0.01, "com_y_m": -0.24,
             "inertia_kgm2": 0.08, "toe_x_m": 0.17, "toe_y_m": -0.475, "socket_mass_kg": 0.9,
         },
         muscles=tf01_muscles(reference, scale, residual), seed=1001, rate_Hz=200.0, lab_layout="Z+X",
         trial_kinds={"normal": normal, "fastest": fastest}, trials=trials,
         specific_tension_N_per_cm2=56.0, fiber_length_scale=0.95, tendon_slack_length_scale=0.85,
-        isometric_angles_deg=ISOMETRIC_ANGLES_DEG,
+        isometric_angles_deg=ISOMETRIC_ANGLES_DEG, late_flexor_burst=True,
         flexors=("psoas", "iliacus", "rectus_femoris"),
         extensors=("gluteus_maximus_via", "gluteus_maximus_straight", "hamstrings"),
         notes=["Seed 000 does not print Table I (its values were lost in extraction): the PCSAs, shank + foot "
@@ -941,6 +945,13 @@ FIRST_FLEXOR_BURST_S = 0.10  # strong initial hip-flexor burst (seed 002 Table 2
 TUNING_START = (0.5, 0.35, 0.30, 0.30, 0.35)  # (u1, u2, t_f_off [s], u_e, t_e_on [s]) of excitation_pattern
 TUNING_LOWER = (0.02, 0.02, FIRST_FLEXOR_BURST_S + 0.01, 0.02, 0.10)
 TUNING_SCALE = (0.1, 0.1, 0.03, 0.1, 0.03)
+# The optional late flexor burst (u_b on [t_b_on, t_b_on + LATE_FLEXOR_BURST_S)): the hip flexors
+# fire briefly before full knee extension to brake the shank (seed 000 Fig. 5 and Results), which
+# a lightly damped knee needs to avoid an early full-extension impact.
+LATE_FLEXOR_BURST_S = 0.06
+LATE_BURST_START = (0.02, 0.30)  # (u_b, t_b_on [s])
+LATE_BURST_LOWER = (0.02, 0.15)
+LATE_BURST_SCALE = (0.1, 0.03)
 
 
 def excitation_pattern(names: Sequence[str], flexors: Sequence[str], extensors: Sequence[str], parameters: Sequence[float],
@@ -948,13 +959,19 @@ def excitation_pattern(names: Sequence[str], flexors: Sequence[str], extensors: 
     """Flexors early, extensors late (seed 000 Fig. 4B):
 
     flexors u1 on [0, 0.10 s), u2 on [0.10 s, t_f_off); extensors u_e on [t_e_on, T);
-    every other muscle and every muscle outside its bursts at the baseline excitation.
+    with seven parameters also a late flexor burst u_b on [t_b_on, t_b_on + 0.06 s) (seed 000
+    Fig. 5: flexors brake the shank just before full extension); every other muscle and every
+    muscle outside its bursts at the baseline excitation.
     """
-    u1, u2, flexor_off, extensor_level, extensor_on = [float(v) for v in parameters]
+    u1, u2, flexor_off, extensor_level, extensor_on = [float(v) for v in parameters[:5]]
+    late = ()
+    if len(parameters) == 7:
+        level, on = float(parameters[5]), float(parameters[6])
+        late = ((on, min(on + LATE_FLEXOR_BURST_S, duration_s), level),)
     bursts = []
     for name in names:
         if name in flexors:
-            bursts.append(((0.0, FIRST_FLEXOR_BURST_S, u1), (FIRST_FLEXOR_BURST_S, flexor_off, u2)))
+            bursts.append(((0.0, FIRST_FLEXOR_BURST_S, u1), (FIRST_FLEXOR_BURST_S, flexor_off, u2)) + late)
         elif name in extensors:
             bursts.append(((extensor_on, duration_s, extensor_level),))
         else:
@@ -988,7 +1005,8 @@ def tuning_residuals(swing: "SimulatedSwing", duration_s: float, targets: dict) 
 
 def tuned_excitation(model, friction_Nm: float, design: SubjectDesign, q0, qdot0, duration_s: float, targets: dict,
                      start: Sequence[float]) -> tuple[StepExcitation, np.ndarray, np.ndarray, int]:
-    """Least-squares tuning (scipy, trust-region reflective) of the five step parameters."""
+    """Least-squares tuning (scipy, trust-region reflective) of the five step parameters (seven
+    with the design's late flexor burst)."""
     from scipy.optimize import least_squares
 
     names = model.muscle_names
@@ -999,9 +1017,15 @@ def tuned_excitation(model, friction_Nm: float, design: SubjectDesign, q0, qdot0
         swing = simulator.run(simulator.initial_state(q0, qdot0, excitation), excitation, duration_s)
         return tuning_residuals(swing, duration_s, targets)
 
+    lower, scale = TUNING_LOWER, TUNING_SCALE
     upper = (1.0, 1.0, duration_s - 0.03, 1.0, duration_s - 0.02)
-    x0 = np.clip(np.asarray(start, float), np.array(TUNING_LOWER) + 1e-6, np.array(upper) - 1e-6)
-    result = least_squares(residuals, x0, bounds=(TUNING_LOWER, upper), x_scale=TUNING_SCALE, diff_step=2e-3, max_nfev=80)
+    if design.late_flexor_burst:
+        lower, scale = lower + LATE_BURST_LOWER, scale + LATE_BURST_SCALE
+        upper = upper + (1.0, duration_s - 0.02)
+        if len(start) == 5:
+            start = tuple(start) + LATE_BURST_START
+    x0 = np.clip(np.asarray(start, float), np.array(lower) + 1e-6, np.array(upper) - 1e-6)
+    result = least_squares(residuals, x0, bounds=(lower, upper), x_scale=scale, diff_step=2e-3, max_nfev=80)
     excitation = excitation_pattern(names, design.flexors, design.extensors, result.x, duration_s)
     return excitation, result.x, result.fun, int(result.nfev)
 
@@ -1507,10 +1531,13 @@ def truth_document(design: SubjectDesign, reference: ReferenceModel, subject, mo
             "rtol": RADAU_RTOL, "atol": RADAU_ATOL, "atol_pressure_Pa": RADAU_ATOL * 1e5, "tuning_rtol": TUNING_RTOL,
             "initial_state": "toe-off angles and velocities; activations = excitations at t = 0; tendons in static equilibrium "
                              "(LimbModel.equilibrium_state); device at rest",
-            "excitation_pattern": "flexors: u1 on [0, 0.10 s), u2 on [0.10 s, t_f_off); extensors: u_e on [t_e_on, T); "
+            "excitation_pattern": "flexors: u1 on [0, 0.10 s), u2 on [0.10 s, t_f_off)"
+                                  + (f", u_b on [t_b_on, t_b_on + {LATE_FLEXOR_BURST_S} s)" if design.late_flexor_burst else "")
+                                  + "; extensors: u_e on [t_e_on, T); "
                                   f"baseline {MIN_EXCITATION} (scripts/make_subjects.py excitation_pattern)",
             "flexors": list(design.flexors), "extensors": list(design.extensors),
-            "tuning": "scipy.optimize.least_squares of (u1, u2, t_f_off, u_e, t_e_on) on the residuals of tuning_residuals",
+            "tuning": "scipy.optimize.least_squares of (u1, u2, t_f_off, u_e, t_e_on"
+                      + (", u_b, t_b_on" if design.late_flexor_burst else "") + ") on the residuals of tuning_residuals",
         }
     trials = {}
     for record in records:
@@ -1672,7 +1699,10 @@ def readme_text(design: SubjectDesign, document: dict) -> str:
             f"with {100 * ISOMETRIC_NOISE_FRACTION:g} % Gaussian noise.",
             "4. Trials: each swing is a FORWARD SIMULATION of the true model (`tfcli.core.build.build_model`, scipy Radau "
             "on the CasADi right-hand side with its exact Jacobian) from the trial's toe-off state, with step excitations "
-            "(hip flexors early, extensors late) tuned by least squares so that the knee reaches full extension at heel "
+            "(hip flexors early, extensors late"
+            + ("; a brief late flexor burst that brakes the shank before full extension, seed 000 Fig. 5"
+               if design.late_flexor_burst else "")
+            + ") tuned by least squares so that the knee reaches full extension at heel "
             "strike at the trial's duration; the hip moves forward at the walking speed with a vertical sine.",
         ]
     else:

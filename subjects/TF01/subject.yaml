@@ -12,7 +12,7 @@ residual_length_m: 0.18
 prosthesis:
   device:
     template: pneumatic
-    overrides: {piston_area_m2: 0.0008, spring_stiffness_N_per_m: 1500.0}
+    overrides: {piston_area_m2: 0.0008, spring_stiffness_N_per_m: 1500.0, orifice_diameter_m: 0.0006}
   friction_Nm: 1.2
   shank_foot_mass_kg: 2.2
   shank_length_m: 0.43
