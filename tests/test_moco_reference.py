@@ -57,6 +57,7 @@ def settings_for(data: dict, name: str) -> ocp.SwingSettings:
         terminal_velocity_tolerance_rad_s=s["terminal_velocity_tolerance_rad_s"],
         duration_bounds_factor=tuple(s["duration_bounds_factor"]), initial_muscle_state="free",
         knee_velocity_bound="state", terminal_constraints="joints", base_time_scaling="absolute",
+        early_extension_margin_deg=0.0,  # Moco's problem has no "no early full extension" constraint
         ipopt_tolerance=s["tolerance"], constraint_tolerance=s["tolerance"], control_midpoints="interpolated")
 
 

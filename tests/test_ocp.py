@@ -334,6 +334,53 @@ def test_smoothing_widths_change_the_answer_little(model, targets):
     assert sharper.smoothing["device_friction_smoothing_rad_per_s"] == 0.025
 
 
+# ----------------------------------------------------------------------------- no early full extension
+def _targets_with_knee_curve(targets, time, knee):
+    return replace(targets, measured={"time_s": np.asarray(time), "knee_flexion_rad": np.asarray(knee)})
+
+
+def test_full_extension_time_is_the_first_crossing_after_peak_flexion(targets):
+    time = np.linspace(0.0, 0.4, 401)
+    knee = 1.0 - ((time - 0.1) / 0.3) ** 2  # peak at 0.1 s; ≤ 0.19 first at t = 0.1 + 0.3·√0.81 = 0.37 s
+    knee = np.where(time < 0.1, 1.0 - ((0.1 - time) / 0.1) ** 2 * 0.5, knee)  # rising limb starts below 0.19 (ignored)
+    knee[0] = 0.0
+    curve = _targets_with_knee_curve(targets, time, knee)
+    assert curve.full_extension_time_s(0.19) == pytest.approx(0.37, abs=1e-6)
+    assert _targets_with_knee_curve(targets, time, knee + 0.5).full_extension_time_s(0.19) == pytest.approx(targets.duration_s)
+    assert replace(targets, measured={}).full_extension_time_s(0.05) is None
+
+
+def test_knee_stays_flexed_until_the_measured_full_extension(model, targets, fixed_solution, problem):
+    until = problem.full_extension_s
+    assert until is not None and 0.5 * targets.duration_s < until <= targets.duration_s
+    assert until == pytest.approx(targets.full_extension_time_s(math.radians(3.0)))
+    summary = problem.path_constraint_summary()["no_early_full_extension"]
+    assert summary["knee_flexion_min_deg"] == 3.0 and summary["until_s"] == until
+    trajectory = fixed_solution.trajectories
+    time, knee = trajectory["time_s"], trajectory["knee_flexion_rad"]
+    early = time < until - 4 * problem.settings.early_extension_smoothing_s
+    assert np.all(knee[early] >= math.radians(3.0) * (1 - 1e-3) - 1e-9)
+    names = [c.name for c in problem.problem.path_constraints]
+    assert "no_early_full_extension" in names
+
+
+def test_no_early_extension_is_off_at_zero_margin_and_for_minimum_time(model, targets):
+    off = ocp.SwingProblem(model, targets, ocp.SwingSettings(mesh_intervals=10, early_extension_margin_deg=0.0))
+    assert off.full_extension_s is None
+    assert "no_early_full_extension" not in [c.name for c in off.problem.path_constraints]
+    assert off.path_constraint_summary()["no_early_full_extension"] == "off"
+    fast = ocp.SwingProblem(model, targets, ocp.SwingSettings(mesh_intervals=10), friction_range=(1.2, 1.2), free_duration=True)
+    assert fast.full_extension_s is None and "minimum time" in fast.path_constraint_summary()["no_early_full_extension"]
+
+
+@pytest.mark.parametrize("changes", [{"early_extension_margin_deg": -1.0}, {"early_extension_margin_deg": 45.0},
+                                     {"early_extension_smoothing_s": 0.0}])
+def test_bad_early_extension_settings_are_refused(changes):
+    with pytest.raises(InputError) as error:
+        ocp.validate_settings(ocp.SwingSettings(**changes))
+    assert next(iter(changes)) in str(error.value)
+
+
 @pytest.mark.slow
 def test_min_swing_is_shorter_with_flexor_braking_and_report(model, targets, tmp_path):
     from tfcli.io.ocp_report import write_min_swing_report
@@ -374,9 +421,9 @@ def _tf01_ready() -> bool:
 @pytest.mark.slow
 @pytest.mark.skipif(not _tf01_ready(), reason="bundled subjects/TF01 with trials not present")
 def test_tf01_optimise_friction_end_to_end(tmp_path, capsys):
-    """fit → optimise-friction on the bundled TF01: converged, re-simulated within 1°, and the
-    sweep either brackets an interior optimum with its band or the report says the optimum
-    sits on a bound."""
+    """fit → optimise-friction on the bundled TF01: converged, re-simulated within 1°, and an
+    interior optimum inside its 1 % band (the bound case is tested on the development model:
+    ``test_optimum_on_the_range_bound_is_reported``)."""
     from tfcli.cli import main
 
     def run(arguments):
@@ -398,8 +445,9 @@ def test_tf01_optimise_friction_end_to_end(tmp_path, capsys):
     assert check["passed"] and abs(check["terminal_thigh_angle_error_deg"]) < 1.0 and abs(check["terminal_shank_angle_error_deg"]) < 1.0
     low, high = document["band_1pct_Nm"]
     best = document["optimal_friction_Nm"]
-    if document["optimum_on_bound"] is None:
-        assert low < best < high
-    else:
-        assert any("bound" in note for note in document["notes"]) and "bound" in captured.out
-        assert low <= best <= high
+    # seed 000: optimum 1.8 N·m inside a 1.0–2.7 N·m band, preferred 1.2 N·m; TF01 (full run,
+    # docs/optimal_control.md): 1.33 N·m inside 1.16–1.52 N·m
+    assert document["optimum_on_bound"] is None
+    assert 0.8 < best < 2.0 and low < best < high
+    constraint = document["path_constraints"]["no_early_full_extension"]
+    assert constraint["knee_flexion_min_deg"] == 3.0 and 0.4 < constraint["until_s"] <= document["targets"]["duration_s"]

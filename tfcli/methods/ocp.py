@@ -57,6 +57,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from tfcli.core import backend as B
 from tfcli.core import muscle as hill
 from tfcli.core.chain import JOINT_SIGNS, BaseState
 from tfcli.core.metabolics import BHARGAVA2004, Bhargava2004Settings, bhargava2004_smoothed
@@ -136,6 +137,25 @@ class SwingTargets:
             source=f"mean of {kinematics.duration_s.n} swings ({', '.join(kinematics.trials_used)})",
         )
 
+    def full_extension_time_s(self, margin_rad: float) -> float | None:
+        """When the measured mean swing first reaches full extension [s from toe-off]: the
+        first time after peak knee flexion at which the mean knee flexion is ≤ ``margin_rad``
+        (linear interpolation between samples); the swing duration if it never gets there;
+        None without a measured mean knee curve."""
+        time, knee = self.measured.get("time_s"), self.measured.get("knee_flexion_rad")
+        if time is None or knee is None or len(time) < 3 or len(time) != len(knee):
+            return None
+        time, knee = np.asarray(time, float), np.asarray(knee, float)
+        peak = int(np.argmax(knee))
+        below = np.nonzero(knee[peak:] <= margin_rad)[0]
+        if below.size == 0:
+            return float(self.duration_s)
+        i = peak + int(below[0])
+        if i == 0 or knee[i - 1] == knee[i]:
+            return float(time[i])
+        fraction = (knee[i - 1] - margin_rad) / (knee[i - 1] - knee[i])
+        return float(time[i - 1] + fraction * (time[i] - time[i - 1]))
+
     def to_dict(self) -> dict[str, Any]:
         """Scalars for reports (SI, unit in the key)."""
         return {
@@ -172,6 +192,12 @@ class SwingSettings:
     terminal_velocity_tolerance_rad_s: float = 0.2
     initial_muscle_state: str = "rest"  # "rest" (a(0) at the floor, f̃_T(0) in equilibrium) or "free"
     knee_velocity_bound: str = "path"  # "path" (PathConstraint) or "state" (a state bound, as Moco can)
+    # No early full extension (fixed-duration problems): the knee stays ≥ this flexion [deg]
+    # until the measured mean swing first gets there (SwingTargets.full_extension_time_s);
+    # 0 switches it off. Without it a lightly damped knee "solves" the swing by reaching the
+    # extension stop at mid-swing and resting or rebounding there, which no measured swing does.
+    early_extension_margin_deg: float = 3.0
+    early_extension_smoothing_s: float = 0.005  # width of the tanh gate that ends the constraint
     terminal_constraints: str = "segments"  # "segments" (thigh, shank angles) or "joints" (hip, knee: Moco's boxes)
     duration_bounds_factor: tuple[float, float] = (0.5, 1.5)  # min-swing: t_f in factor·T
     base_time_scaling: str = "scaled"  # min-swing hip path: "scaled" (in t_f) or "absolute"
@@ -203,6 +229,10 @@ def validate_settings(settings: SwingSettings) -> None:
 
     if not (isinstance(settings.mesh_intervals, (int, np.integer)) and 4 <= settings.mesh_intervals <= 400):
         bad("mesh_intervals", repr(settings.mesh_intervals), "an integer in [4, 400]")
+    if not 0.0 <= settings.early_extension_margin_deg < 30.0:
+        bad("early_extension_margin_deg", repr(settings.early_extension_margin_deg), "a flexion in [0, 30) degrees (0: off)")
+    if not settings.early_extension_smoothing_s > 0.0:
+        bad("early_extension_smoothing_s", repr(settings.early_extension_smoothing_s), "a positive time [s]")
     if settings.objective not in (METABOLIC, EFFORT):
         bad("objective", repr(settings.objective), f"'{METABOLIC}' or '{EFFORT}'")
     if not settings.regularization_weight >= 0:
@@ -548,6 +578,7 @@ class FrictionResult:
     total_time_s: float
     problem_size: dict[str, int]
     notes: list[str] = field(default_factory=list)
+    path_constraints: dict[str, Any] = field(default_factory=dict)
 
     @property
     def converged(self) -> bool:
@@ -580,6 +611,7 @@ class MinSwingResult:
     total_time_s: float
     problem_size: dict[str, int]
     notes: list[str] = field(default_factory=list)
+    path_constraints: dict[str, Any] = field(default_factory=dict)
 
     @property
     def converged(self) -> bool:
@@ -612,9 +644,27 @@ class SwingProblem:
             model, targets.initial_knee_rad, targets.initial_knee_velocity_rad_s,
             min(max(model.default_friction_Nm, self.friction_range[0]), self.friction_range[1]))
         self._initial_muscles = self._muscles_at_rest() if self.settings.initial_muscle_state == "rest" else None
+        self.full_extension_s = None
+        if not self.free_duration and self.settings.early_extension_margin_deg > 0:
+            self.full_extension_s = targets.full_extension_time_s(math.radians(self.settings.early_extension_margin_deg))
         self.problem = self._build_problem()
         self._collocation = None
         self._resimulators: dict[float, Any] = {}
+
+    def path_constraint_summary(self) -> dict[str, Any]:
+        """The path constraints as applied (for reports)."""
+        s = self.settings
+        summary = {"knee_extension_velocity_max_rad_s": self.targets.max_knee_extension_velocity_rad_s,
+                   "knee_extension_velocity_as": s.knee_velocity_bound}
+        if self.full_extension_s is None:
+            summary["no_early_full_extension"] = ("off (minimum time: the seed's fast swing reaches full extension early)"
+                                                  if self.free_duration else "off")
+        else:
+            summary["no_early_full_extension"] = {
+                "knee_flexion_min_deg": s.early_extension_margin_deg, "until_s": self.full_extension_s,
+                "source": "the measured mean swing first comes within that flexion of full extension at until_s",
+                "gate_smoothing_s": s.early_extension_smoothing_s}
+        return summary
 
     # ------------------------------------------------------------------ building
     def _model_at(self, parameters):
@@ -713,6 +763,11 @@ class SwingProblem:
         if s.knee_velocity_bound == "path":
             paths.append(col.PathConstraint("knee_extension_velocity", lambda t, x, u, z, p: [-x[n + 1]],
                                             -math.inf, bound_extension, 5.0))
+        if self.full_extension_s is not None:
+            margin, until, width = math.radians(s.early_extension_margin_deg), self.full_extension_s, s.early_extension_smoothing_s
+            paths.append(col.PathConstraint(
+                "no_early_full_extension", lambda t, x, u, z, p: [x[1] - margin * B.smooth_step(until - t, width)],
+                0.0, math.inf, 0.1))
         mayer = (lambda tf, xf, p: tf) if self.free_duration else None
         objective_scale = duration if self.free_duration else 1.0
         return col.OptimalControlProblem(
@@ -1281,7 +1336,8 @@ def optimise_friction(model, targets: SwingTargets, settings: SwingSettings | No
                          f"[{low:g}, {high:g}] N·m: the true optimum may lie outside it")
     total = _time.perf_counter() - clock
     return FrictionResult(optimum, multistart, sweep, (float(low), float(high)), band, band_open, on_bound, max_feasible,
-                          max_note, max_energy, targets, settings, smoothing_widths(model, settings), build, total, size, notes)
+                          max_note, max_energy, targets, settings, smoothing_widths(model, settings), build, total, size, notes,
+                          problem.path_constraint_summary())
 
 
 # =============================================================================== min swing
@@ -1392,7 +1448,9 @@ def min_swing(model, targets: SwingTargets, settings: SwingSettings | None = Non
         braking = flexor_braking(optimum, model, settings)
     total = _time.perf_counter() - clock
     return MinSwingResult(optimum, multistart, normal, friction, ratios, group_ratios, braking, targets, settings,
-                          smoothing_widths(model, settings), build, total, size, notes)
+                          smoothing_widths(model, settings), build, total, size, notes,
+                          {"min_swing": fast_problem.path_constraint_summary(),
+                           "normal_swing": normal_problem.path_constraint_summary()})
 
 
 def raise_if_not_converged(result: FrictionResult | MinSwingResult, what: str) -> None:
