@@ -416,3 +416,69 @@ def test_twenty_states_hundred_intervals_build_and_solve_fast():
     solution = collocation.solve()
     assert solution.success
     assert solution.solve_time_s < 5.0
+
+
+# --------------------------------------------------------------------------- (7)
+def _expanded_derivatives(collocation, w, sigma, lam):
+    """Reference: the whole NLP expanded to SX and differentiated by CasADi."""
+    import casadi as ca
+
+    x = ca.SX.sym("x", w.size)
+    g = ca.Function("g", [collocation._nlp["x"]], [collocation._nlp["g"]]).expand()(x)
+    f = ca.Function("f", [collocation._nlp["x"]], [collocation._nlp["f"]]).expand()(x)
+    jacobian = ca.Function("J", [x], [ca.jacobian(g, x)])(w)
+    hessian = ca.Function("H", [x], [ca.triu(ca.hessian(sigma * f + ca.dot(ca.DM(lam), g), x)[0])])(w)
+    return np.array(jacobian), np.array(hessian)
+
+
+def _bilinear_free_time_problem():
+    """Free final time, a free parameter, a Mayer term, a path constraint, an endpoint
+    constraint and an implicit algebraic: every term of the per-point assembly."""
+    return OptimalControlProblem(
+        states=(State("x", -5, 5, initial=0.0), State("v", -5, 5, initial=0.0, final=0.0), State("F", -5, 5, initial=0.0)),
+        controls=(Control("u", -3, 3),),
+        algebraics=(Control("force_rate", -20, 20, scale=2.0),),
+        parameters=(Parameter("stiffness", 0.1, 4.0, guess=1.0),),
+        dynamics=lambda t, x, u, z, p: [x[1], x[2] - p[0] * B.sin(x[0]) * t, z[0]],
+        residual=lambda t, x, u, z, p: [z[0] + z[0] ** 3 / 3 - (u[0] - x[2]) * B.cos(t)],
+        lagrange=lambda t, x, u, z, p: u[0] ** 2 + 0.1 * z[0] ** 2 * x[1] ** 2 + p[0] * x[0] ** 4,
+        mayer=lambda tf, x, p: tf * p[0] + x[0] ** 2 * tf,
+        path_constraints=(PathConstraint("speed_times_force", lambda t, x, u, z, p: [x[1] * x[2] * t], -1.0, 1.0),),
+        endpoint_constraints=(EndpointConstraint("reach", lambda tf, x0, xf, p: [xf[0] * p[0] - 1.0 + tf ** 2 * 0.1]),),
+        final_time=FinalTime(0.5, 3.0, guess=1.0),
+        regularization_weight=0.01,
+    )
+
+
+@pytest.mark.parametrize("case", ["pendulum", "implicit", "free-time", "trapezoidal"])
+def test_per_point_derivatives_equal_the_expanded_ones(case):
+    """jac_g and hess_lag assembled from one point's SX derivatives (``derivatives='per-point'``)
+    equal CasADi's derivatives of the whole expanded NLP at random points and multipliers
+    (to 1e-12 relative): the chain rule of ``Collocation._per_point_derivatives`` is exact."""
+    problem = {"pendulum": pendulum(), "implicit": implicit_rate_problems()[1], "free-time": _bilinear_free_time_problem(),
+               "trapezoidal": _bilinear_free_time_problem()}[case]
+    options = CollocationOptions(mesh_intervals=7, method="trapezoidal" if case == "trapezoidal" else "hermite-simpson",
+                                 control_midpoints="interpolated" if case == "free-time" else "free")
+    collocation = Collocation(problem, options)
+    derivatives = collocation._custom_derivatives
+    assert derivatives is not None
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        w = rng.uniform(0.2, 0.9, collocation.variable_count)
+        lam = rng.standard_normal(collocation.constraint_count)
+        sigma = float(rng.uniform(0.5, 2.0))
+        jacobian = np.array(derivatives["jac_g"](w, [])[1])
+        hessian = np.array(derivatives["hess_lag"](w, [], sigma, lam))
+        reference_jacobian, reference_hessian = _expanded_derivatives(collocation, w, sigma, lam)
+        assert np.abs(jacobian - reference_jacobian).max() <= 1e-12 * max(1.0, np.abs(reference_jacobian).max())
+        assert np.abs(hessian - reference_hessian).max() <= 1e-12 * max(1.0, np.abs(reference_hessian).max())
+
+
+def test_per_point_and_expanded_derivatives_reach_the_same_optimum():
+    """Same NLP, two derivative routes: the same optimum (IPOPT's path may differ slightly)."""
+    problem = _bilinear_free_time_problem()
+    solutions = [solve(problem, CollocationOptions(mesh_intervals=15, control_midpoints="interpolated", derivatives=mode))
+                 for mode in ("per-point", "expanded")]
+    assert all(s.success for s in solutions)
+    assert solutions[0].objective == pytest.approx(solutions[1].objective, rel=1e-8)
+    assert solutions[0].final_time == pytest.approx(solutions[1].final_time, rel=1e-6)

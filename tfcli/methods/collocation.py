@@ -212,7 +212,12 @@ class CollocationOptions:
     max_iterations: int = 3000
     linear_solver: str = "mumps"
     hessian_approximation: str = "exact"  # or "limited-memory"
-    expand: bool = True  # expand the MX graph to SX (faster evaluation)
+    # "per-point": the constraint Jacobian and the Lagrangian Hessian are assembled from SX
+    # derivatives of ONE collocation point (mapped over the points) — builds in a fraction
+    # of the time and memory; "expanded": CasADi expands the whole NLP to SX and
+    # differentiates that (the reference; also used with symbol="MX").
+    derivatives: str = "per-point"
+    expand: bool = True  # with derivatives="expanded": expand the MX graph to SX (faster evaluation)
     symbol: str = "SX"  # symbols the point functions are traced with ("SX" or "MX")
     warm_start_mu_init: float = 1e-4
     ipopt_options: dict[str, Any] = field(default_factory=dict)
@@ -510,6 +515,8 @@ def _validate_options(options: CollocationOptions) -> None:
     if options.hessian_approximation not in ("exact", "limited-memory"):
         problems.append(Problem("collocation options", "hessian_approximation", repr(options.hessian_approximation),
                                 "'exact' or 'limited-memory'"))
+    if options.derivatives not in ("per-point", "expanded"):
+        problems.append(Problem("collocation options", "derivatives", repr(options.derivatives), "'per-point' or 'expanded'"))
     if options.symbol not in ("SX", "MX"):
         problems.append(Problem("collocation options", "symbol", repr(options.symbol), "'SX' or 'MX'"))
     if problems:
@@ -537,6 +544,17 @@ def _call(ca, function, vectors, symbol_type):
     # the first argument (time) is a scalar symbol, the others lists of scalar symbols
     arguments = [vectors[0]] + [[vector[i] for i in range(vector.shape[0])] for vector in vectors[1:]]
     return _as_column(ca, function(*arguments), symbol_type)
+
+
+def _constant_or_call(ca, expression, symbols, values, name):
+    """``expression`` of ``symbols`` evaluated at ``values``: a constant DM when it depends
+    on none of them (the linear parts of a fixed-duration transcription), else an MX call
+    on the symbols it depends on."""
+    if not any(symbol.numel() and ca.depends_on(expression, symbol) for symbol in symbols):
+        return ca.DM(ca.Function(name, symbols, [expression])(*[np.zeros(symbol.shape) for symbol in symbols]))
+    present = ca.symvar(expression)
+    used = [k for k, symbol in enumerate(symbols) if any(ca.is_equal(symbol, other) for other in present)]
+    return ca.Function(name, [symbols[k] for k in used], [expression])(*[values[k] for k in used])
 
 
 def _scale_vector(variables) -> np.ndarray:
@@ -703,9 +721,37 @@ class Collocation:
         times = t0 + duration * ca.DM(tau_points).T
 
         point = self._point_function(ca, symbol_type)
-        mapped = point.map(point_count)
-        F, L, R, G, Res = mapped(times, ca.horzcat(X, Xm), ca.horzcat(U, Um), ca.horzcat(Z, Zm),
-                                 ca.repmat(P, 1, point_count))
+        point_inputs = (times, ca.horzcat(X, Xm), ca.horzcat(U, Um), ca.horzcat(Z, Zm), ca.repmat(P, 1, point_count))
+        outputs = point.map(point_count)(*point_inputs)
+        F, L, R, G, Res = outputs
+        # the NLP as a function of w and of the point outputs O (symbolic here): the
+        # per-point derivatives need ∂(f, g)/∂O and ∂(f, g)/∂w with O held fixed
+        rows = [block.shape[0] for block in outputs]
+        stacked_outputs = ca.MX.sym("O", sum(rows), point_count)
+        offsets = np.concatenate([[0], np.cumsum(rows)]).astype(int).tolist()
+        Fs, Ls, Rs, Gs, Ress = ca.vertsplit(stacked_outputs, offsets)
+        objective_of_outputs, g_of_outputs = self._assemble(ca, symbol_type, X, Xm, U, Um, P, tf, duration, Fs, Ls, Rs, Gs, Ress)
+        assembly = ca.Function("collocation_assembly", [w, stacked_outputs], [objective_of_outputs, g_of_outputs])
+        objective, g = assembly(w, ca.vertcat(*outputs))
+        self._nlp = {"x": w, "f": objective, "g": g}
+        self._terms = ca.Function("terms", [w], ca.Function("terms_of_outputs", [w, stacked_outputs], list(self._term_expressions))(
+            w, ca.vertcat(*outputs)))
+        self._derivatives = ca.Function("node_derivatives", [w], [F[:, 0:n + 1]])
+        self._lbx, self._ubx = self._variable_bounds()
+        self._custom_derivatives = None
+        if self.options.derivatives == "per-point" and symbol_type is ca.SX:
+            self._custom_derivatives = self._per_point_derivatives(
+                ca, w, point, point_inputs, point_count, stacked_outputs, ca.vertcat(*outputs),
+                objective_of_outputs, g_of_outputs)
+
+    def _assemble(self, ca, symbol_type, X, Xm, U, Um, P, tf, duration, F, L, R, G, Res):
+        """Objective and constraint vector from the variables and the point outputs (the
+        transcription of the module docstring); sets the constraint bounds."""
+        p = self.problem
+        n = self.options.mesh_intervals
+        hs = self.hermite_simpson
+        nx, nu = len(p.states), len(p.controls)
+        point_count = F.shape[1]
         h = duration / n
         Fk = F[:, 0:n + 1]
         constraints, lbg, ubg = [], [], []
@@ -750,13 +796,61 @@ class Collocation:
         regularization_term = p.regularization_weight * duration * ca.mtimes(R, quadrature)
         objective = (lagrange_term + mayer + regularization_term) / p.objective_scale
         g = ca.vertcat(ca.MX(0, 1), *constraints)
-
-        self._nlp = {"x": w, "f": objective, "g": g}
-        self._terms = ca.Function("terms", [w], [lagrange_term, mayer, regularization_term])
-        self._derivatives = ca.Function("node_derivatives", [w], [Fk])
+        self._term_expressions = (lagrange_term, mayer, regularization_term)
         self._lbg = np.concatenate(lbg) if lbg else np.zeros(0)
         self._ubg = np.concatenate(ubg) if ubg else np.zeros(0)
-        self._lbx, self._ubx = self._variable_bounds()
+        return objective, g
+
+    def _per_point_derivatives(self, ca, w, point, point_inputs, point_count, outputs_symbol, outputs, objective_of_outputs,
+                               g_of_outputs) -> dict:
+        """``jac_g`` and ``hess_lag`` for IPOPT from the derivatives of one collocation point.
+
+        With v_k = (t_k, x_k, u_k, z_k, p) the inputs and O_k = φ(v_k) the outputs of point k
+        (v linear in w: v = J·w + c, J constant), f and g are at most bilinear in (w, O):
+
+            ∂g/∂w = ∂g/∂w|_O + ∂g/∂O · D · J,             D = blockdiag(∂φ/∂v at v_k)
+            ∇²ℒ   = Jᵀ·blockdiag(∇²_v(μ_kᵀφ)(v_k))·J + ∇²_w ℒ|_O + C·D·J + (C·D·J)ᵀ,
+                    μ = ∂ℒ/∂O,  C = ∂²ℒ/∂w∂O,  ℒ = σ f + λᵀ g,
+
+        the SX Jacobian and Hessian of φ built once for a single point and mapped."""
+        n_in = sum(block.shape[0] for block in point_inputs)
+        n_out = outputs_symbol.shape[0]
+        v = ca.SX.sym("v", n_in)
+        splits = np.concatenate([[0], np.cumsum([block.shape[0] for block in point_inputs])]).astype(int).tolist()
+        phi = ca.vertcat(*point(*ca.vertsplit(v, splits)))
+        weights = ca.SX.sym("mu", n_out)
+        point_jacobian = ca.Function("point_jacobian", [v], [ca.jacobian(phi, v)], {"cse": True})
+        point_hessian = ca.Function("point_hessian", [v, weights], [ca.hessian(ca.dot(weights, phi), v)[0]], {"cse": True})
+
+        inputs = ca.vertcat(*point_inputs)
+        selection = ca.Function("selection", [w], [ca.jacobian(ca.vec(inputs), w)])(np.zeros(w.shape[0]))
+        selection = ca.DM(selection)
+
+        def block_diagonal(matrix):
+            return ca.diagcat(*ca.horzsplit(matrix, list(range(0, point_count * n_in + 1, n_in))))
+
+        sigma, lam = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g_of_outputs.shape[0])
+        lagrangian = sigma * objective_of_outputs + ca.dot(lam, g_of_outputs)
+        flat = ca.vec(outputs_symbol)
+        pieces = {
+            "g_w": ca.jacobian(g_of_outputs, w), "g_O": ca.jacobian(g_of_outputs, flat),
+            "mu": ca.reshape(ca.gradient(lagrangian, flat), n_out, point_count),
+            "hess_w": ca.hessian(lagrangian, w)[0], "cross": ca.jacobian(ca.gradient(lagrangian, w), flat),
+        }
+        symbols = [w, outputs_symbol, sigma, lam]
+        pieces = {key: _constant_or_call(ca, value, symbols, [w, outputs, sigma, lam], key) for key, value in pieces.items()}
+
+        point_derivatives = block_diagonal(point_jacobian.map(point_count)(inputs))
+        outputs_jacobian = ca.mtimes(point_derivatives, selection)  # ∂O/∂w
+        jacobian = pieces["g_w"] + ca.mtimes(pieces["g_O"], outputs_jacobian)
+        point_second = block_diagonal(point_hessian.map(point_count)(inputs, pieces["mu"]))
+        cross = ca.mtimes(pieces["cross"], outputs_jacobian)
+        hessian = pieces["hess_w"] + ca.mtimes(selection.T, ca.mtimes(point_second, selection)) + cross + cross.T
+        parameters = ca.MX.sym("p", 0, 1)
+        return {
+            "jac_g": ca.Function("collocation_jac_g", [w, parameters], [self._nlp["g"], jacobian]),
+            "hess_lag": ca.Function("collocation_hess_lag", [w, parameters, sigma, lam], [ca.triu(hessian)]),
+        }
 
     def _variable_bounds(self):
         p = self.problem
@@ -821,6 +915,8 @@ class Collocation:
             })
         ipopt.update(o.ipopt_options)
         settings = {"ipopt": ipopt, "print_time": False, "expand": bool(o.expand), "error_on_fail": False}
+        if self._custom_derivatives is not None:
+            settings.update(self._custom_derivatives, expand=False)
         return ca.nlpsol(f"{self.problem.name}_{'warm' if warm else 'cold'}", "ipopt", self._nlp, settings)
 
     # -------------------------------------------------------------- guesses
