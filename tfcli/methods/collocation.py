@@ -576,8 +576,8 @@ class Collocation:
         _validate_options(self.options)
         start = _time.perf_counter()
         self._build()
-        self._solver = self._make_solver(warm=False)
-        self._warm_solver = None
+        self._solvers: dict[tuple[bool, int], Any] = {}
+        self._solver_for(warm=False, max_iterations=None)
         self.build_time_s = _time.perf_counter() - start
 
     # -------------------------------------------------------------- sizes
@@ -889,7 +889,14 @@ class Collocation:
             fill("T", [[p.final_time.lower / self._tf_scale]], [[p.final_time.upper / self._tf_scale]])
         return lower, upper
 
-    def _make_solver(self, warm: bool):
+    def _solver_for(self, warm: bool, max_iterations: int | None):
+        """The IPOPT solver for a cold or warm start with this iteration limit (built once)."""
+        key = (bool(warm), int(self.options.max_iterations if max_iterations is None else max_iterations))
+        if key not in self._solvers:
+            self._solvers[key] = self._make_solver(*key)
+        return self._solvers[key]
+
+    def _make_solver(self, warm: bool, max_iterations: int):
         ca = _casadi()
         o = self.options
         ipopt = {
@@ -897,7 +904,7 @@ class Collocation:
             "sb": "yes",
             "tol": float(o.tolerance),
             "constr_viol_tol": float(o.constraint_tolerance),
-            "max_iter": int(o.max_iterations),
+            "max_iter": int(max_iterations),
             "linear_solver": o.linear_solver,
             "hessian_approximation": o.hessian_approximation,
         }
@@ -1024,8 +1031,10 @@ class Collocation:
         raise InputError(_problem("guess", repr(guess), "'linear', 'constant', a TrajectoryGuess or a Solution"))
 
     # -------------------------------------------------------------- solve
-    def solve(self, guess: Any = "linear", parameter_values: dict[str, float] | None = None) -> Solution:
-        """Solve the NLP from ``guess``; ``parameter_values`` fixes parameters for this solve.
+    def solve(self, guess: Any = "linear", parameter_values: dict[str, float] | None = None,
+              max_iterations: int | None = None) -> Solution:
+        """Solve the NLP from ``guess``; ``parameter_values`` fixes parameters for this solve;
+        ``max_iterations`` overrides the options' IPOPT iteration limit for this solve.
 
         A ``Solution`` of the same layout warm-starts IPOPT with its primal point and
         multipliers (``warm_start_init_point``); anything else starts cold.
@@ -1044,13 +1053,9 @@ class Collocation:
         x0 = np.clip(x0, lbx, ubx)
         warm = lam_x0 is not None and lam_g0 is not None
         arguments = {"x0": x0, "lbx": lbx, "ubx": ubx, "lbg": self._lbg, "ubg": self._ubg}
+        solver = self._solver_for(warm, max_iterations)
         if warm:
-            if self._warm_solver is None:
-                self._warm_solver = self._make_solver(warm=True)
-            solver = self._warm_solver
             arguments.update(lam_x0=lam_x0, lam_g0=lam_g0)
-        else:
-            solver = self._solver
         clock = _time.perf_counter()
         result = solver(**arguments)
         solve_time = _time.perf_counter() - clock

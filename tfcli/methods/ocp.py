@@ -206,7 +206,10 @@ class SwingSettings:
     resimulation_atol: float = 1e-8  # times each state's scale (tfcli.methods.forward.state_scales)
     ipopt_tolerance: float = 1e-6
     constraint_tolerance: float = 1e-6
-    max_iterations: int = 500  # cold solves take 70–140 iterations; pathological ones are retried elsewhere
+    max_iterations: int = 500  # cold solves take 70–150 iterations; pathological ones are retried elsewhere
+    # warm-started sweep attempts (from a converged neighbour) take 16–160 iterations where
+    # the swing is feasible; near infeasibility the full limit only delays the cold retry
+    warm_start_max_iterations: int = 200
     control_midpoints: str = "interpolated"  # "free" chatters between nodes and fails the re-simulation
     metabolics: Bhargava2004Settings = BHARGAVA2004
     guess_excitation: float = 0.05
@@ -227,6 +230,8 @@ def validate_settings(settings: SwingSettings) -> None:
     def bad(key, found, expected):
         problems.append(Problem(_WHERE, key, found, expected))
 
+    if not (isinstance(settings.warm_start_max_iterations, (int, np.integer)) and settings.warm_start_max_iterations >= 1):
+        bad("warm_start_max_iterations", repr(settings.warm_start_max_iterations), "a positive integer")
     if not (isinstance(settings.mesh_intervals, (int, np.integer)) and 4 <= settings.mesh_intervals <= 400):
         bad("mesh_intervals", repr(settings.mesh_intervals), "an integer in [4, 400]")
     if not 0.0 <= settings.early_extension_margin_deg < 30.0:
@@ -896,12 +901,13 @@ class SwingProblem:
 
     # ------------------------------------------------------------------ solving
     def solve(self, guess: Any = None, friction: float | None = None, label: str = "",
-              resimulate: bool = True) -> SwingSolution:
-        """Solve once (friction fixed at ``friction`` when given, else free in the range)."""
+              resimulate: bool = True, max_iterations: int | None = None) -> SwingSolution:
+        """Solve once (friction fixed at ``friction`` when given, else free in the range;
+        ``max_iterations`` overrides the settings' IPOPT limit for this solve)."""
         if guess is None:
             guess = self.guess(friction=friction)
         values = {FRICTION: float(friction)} if friction is not None else None
-        solution = self.collocation.solve(guess, parameter_values=values)
+        solution = self.collocation.solve(guess, parameter_values=values, max_iterations=max_iterations)
         return self.evaluate(solution, label=label, resimulate=resimulate)
 
     def evaluate(self, solution: col.Solution, label: str = "", resimulate: bool = True) -> SwingSolution:
@@ -1084,16 +1090,18 @@ def _sweep_point(result: SwingSolution, attempts: int, kind: str = "sweep") -> S
 def solve_fixed_friction(problem: SwingProblem, friction: float, neighbour: SwingSolution | None,
                          label: str = "", cold_fallback: bool = True) -> tuple[SwingSolution, int]:
     """Solve at a fixed friction: warm start (primal + multipliers) from the neighbour, then
-    its primal only, then (``cold_fallback``) the default guess; the first converged attempt wins."""
+    its primal only (both within ``warm_start_max_iterations``), then (``cold_fallback``) the
+    default guess (the full limit); the first converged attempt wins."""
+    warm_limit = problem.settings.warm_start_max_iterations
     attempts = []
     if neighbour is not None:
-        attempts.append(neighbour.solution)  # same NLP layout: multipliers too
-        attempts.append(primal_guess(neighbour.solution))
+        attempts.append((neighbour.solution, warm_limit))  # same NLP layout: multipliers too
+        attempts.append((primal_guess(neighbour.solution), warm_limit))
     if cold_fallback or neighbour is None:
-        attempts.append(problem.guess(friction=friction))
+        attempts.append((problem.guess(friction=friction), None))
     result = None
-    for count, guess in enumerate(attempts, start=1):
-        result = problem.solve(guess, friction=friction, label=label)
+    for count, (guess, limit) in enumerate(attempts, start=1):
+        result = problem.solve(guess, friction=friction, label=label, max_iterations=limit)
         if result.converged:
             return result, count
     return result, len(attempts)
