@@ -123,6 +123,13 @@ def main(argv=None) -> int:
     sweep, _ = staged(f"{args.sweep}-point sweep (warm, re-sim)", f"{args.sweep} × {size['variables']} var",
                       lambda: ocp.friction_sweep(problem, frictions, optimum), 1, "bar ≤ 30 s")
     feasible = sum(p.feasible for p in sweep)
+    # where the sweep's time goes: converged points vs points without a converged solution
+    # (each of those costs two capped warm attempts and a cold one)
+    converged_time = sum(p.solve_time_s for p in sweep if p.feasible)
+    failed_time = sum(p.solve_time_s for p in sweep if not p.feasible)
+    ROWS.append((f"  … the {feasible} converged points", f"{feasible} × {size['variables']} var", converged_time, ROWS[-1][3],
+                 "bar ≤ 30 s (all 30)"))
+    ROWS.append((f"  … the {len(sweep) - feasible} points with no converged solution", "", failed_time, ROWS[-1][3], ""))
 
     fast = ocp.SwingProblem(model, targets, settings, friction_range=(1.2, 1.2), free_duration=True)
     staged("build min-swing NLP", "", lambda: fast.collocation)

@@ -546,7 +546,8 @@ class MultiStart:
 
 @dataclass
 class SweepPoint:
-    """One fixed-friction solve of the sensitivity sweep."""
+    """One fixed-friction solve of the sensitivity sweep (``iterations`` and ``solve_time_s``
+    summed over its ``attempts``, re-simulations included; ``status`` of the last attempt)."""
 
     friction_Nm: float
     feasible: bool
@@ -1079,20 +1080,24 @@ def smoothing_widths(model, settings: SwingSettings) -> dict[str, Any]:
     return widths
 
 
-def _sweep_point(result: SwingSolution, attempts: int, kind: str = "sweep") -> SweepPoint:
+def _sweep_point(result: SwingSolution, effort: tuple[int, int, float], kind: str = "sweep") -> SweepPoint:
+    """``effort``: (attempts, IPOPT iterations and wall time [s] summed over the attempts,
+    re-simulations included)."""
     r = result.resimulation
+    attempts, iterations, seconds = effort
     return SweepPoint(result.friction_Nm, result.converged, result.energy_J, result.objective, result.solution.return_status,
-                      int(result.solution.iterations), float(result.solution.solve_time_s),
+                      int(iterations), float(seconds),
                       bool(r is not None and r.passed), math.nan if r is None else r.thigh_error_deg,
                       math.nan if r is None else r.shank_error_deg, attempts, kind)
 
 
 def solve_fixed_friction(problem: SwingProblem, friction: float, neighbour: SwingSolution | None,
-                         label: str = "", cold_fallback: bool = True) -> tuple[SwingSolution, int]:
+                         label: str = "", cold_fallback: bool = True) -> tuple[SwingSolution, tuple[int, int, float]]:
     """Solve at a fixed friction: warm start (primal + multipliers) from the neighbour, then
-    its primal only (both within ``warm_start_max_iterations``), then (``cold_fallback``) the
-    default guess (the full limit); the first converged attempt wins."""
-    warm_limit = problem.settings.warm_start_max_iterations
+    its primal only, then (``cold_fallback``) the default guess; the first converged attempt
+    wins. With the cold fallback the warm attempts stop at ``warm_start_max_iterations``.
+    Returns the solution and (attempts, iterations, wall time [s]) summed over the attempts."""
+    warm_limit = problem.settings.warm_start_max_iterations if cold_fallback else None
     attempts = []
     if neighbour is not None:
         attempts.append((neighbour.solution, warm_limit))  # same NLP layout: multipliers too
@@ -1100,11 +1105,13 @@ def solve_fixed_friction(problem: SwingProblem, friction: float, neighbour: Swin
     if cold_fallback or neighbour is None:
         attempts.append((problem.guess(friction=friction), None))
     result = None
+    iterations, clock = 0, _time.perf_counter()
     for count, (guess, limit) in enumerate(attempts, start=1):
         result = problem.solve(guess, friction=friction, label=label, max_iterations=limit)
+        iterations += int(result.solution.iterations)
         if result.converged:
-            return result, count
-    return result, len(attempts)
+            break
+    return result, (count, iterations, _time.perf_counter() - clock)
 
 
 def primal_guess(solution: col.Solution) -> col.TrajectoryGuess:
@@ -1143,8 +1150,8 @@ def friction_sweep(problem: SwingProblem, frictions: Sequence[float], start: Swi
                 points[index] = SweepPoint(friction, False, math.nan, math.nan, "not attempted", 0, 0.0, False,
                                            math.nan, math.nan, 0)
                 continue
-            result, attempts = solve_fixed_friction(problem, friction, neighbour, label=f"sweep {friction:.3f} N·m")
-            points[index] = _sweep_point(result, attempts)
+            result, effort = solve_fixed_friction(problem, friction, neighbour, label=f"sweep {friction:.3f} N·m")
+            points[index] = _sweep_point(result, effort)
             done += 1
             if result.converged:
                 neighbour = result
@@ -1211,9 +1218,9 @@ def largest_feasible_friction(problem: SwingProblem, last_feasible: SwingSolutio
             friction = best.friction_Nm + step
             if friction > search_limit_Nm + 1e-12:
                 return best.friction_Nm, best, probes, f"feasible up to the search limit {search_limit_Nm:g} N·m (no infeasible friction found)"
-            result, attempts = solve_fixed_friction(problem, friction, best, label=f"feasibility {friction:.3f} N·m",
-                                                    cold_fallback=False)
-            probes.append(_sweep_point(result, attempts, "feasibility"))
+            result, effort = solve_fixed_friction(problem, friction, best, label=f"feasibility {friction:.3f} N·m",
+                                                  cold_fallback=False)
+            probes.append(_sweep_point(result, effort, "feasibility"))
             if progress is not None:
                 progress(f"feasibility: friction {friction:.3f} N·m — {'feasible' if result.converged else 'no converged solution'}")
             if result.converged:
@@ -1225,9 +1232,9 @@ def largest_feasible_friction(problem: SwingProblem, last_feasible: SwingSolutio
     high = first_infeasible
     while high - best.friction_Nm > resolution_Nm:
         friction = 0.5 * (best.friction_Nm + high)
-        result, attempts = solve_fixed_friction(problem, friction, best, label=f"feasibility {friction:.3f} N·m",
-                                                cold_fallback=False)
-        probes.append(_sweep_point(result, attempts, "feasibility"))
+        result, effort = solve_fixed_friction(problem, friction, best, label=f"feasibility {friction:.3f} N·m",
+                                              cold_fallback=False)
+        probes.append(_sweep_point(result, effort, "feasibility"))
         if progress is not None:
             progress(f"feasibility bisection: friction {friction:.3f} N·m — {'feasible' if result.converged else 'no converged solution'}")
         if result.converged:
