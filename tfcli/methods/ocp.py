@@ -1094,14 +1094,17 @@ def _sweep_point(result: SwingSolution, effort: tuple[int, int, float], kind: st
 def solve_fixed_friction(problem: SwingProblem, friction: float, neighbour: SwingSolution | None,
                          label: str = "", cold_fallback: bool = True) -> tuple[SwingSolution, tuple[int, int, float]]:
     """Solve at a fixed friction: warm start (primal + multipliers) from the neighbour, then
-    its primal only, then (``cold_fallback``) the default guess; the first converged attempt
-    wins. With the cold fallback the warm attempts stop at ``warm_start_max_iterations``.
+    with ``cold_fallback`` the default guess, without it the neighbour's primal point only;
+    the first converged attempt wins. With the cold fallback the warm attempt stops at
+    ``warm_start_max_iterations`` (on TF01 and TF02 only the cold retry ever rescued a
+    point, never the primal-only one, so the sweep skips that).
     Returns the solution and (attempts, iterations, wall time [s]) summed over the attempts."""
-    warm_limit = problem.settings.warm_start_max_iterations if cold_fallback else None
     attempts = []
     if neighbour is not None:
-        attempts.append((neighbour.solution, warm_limit))  # same NLP layout: multipliers too
-        attempts.append((primal_guess(neighbour.solution), warm_limit))
+        # same NLP layout: multipliers too
+        attempts.append((neighbour.solution, problem.settings.warm_start_max_iterations if cold_fallback else None))
+        if not cold_fallback:
+            attempts.append((primal_guess(neighbour.solution), None))
     if cold_fallback or neighbour is None:
         attempts.append((problem.guess(friction=friction), None))
     result = None
