@@ -334,6 +334,20 @@ def test_smoothing_widths_change_the_answer_little(model, targets):
     assert sharper.smoothing["device_friction_smoothing_rad_per_s"] == 0.025
 
 
+def test_sweep_point_retries_cold_after_a_capped_warm_start_and_sums_the_effort(model, targets, fixed_solution):
+    """A warm start capped at 1 iteration fails; the cold retry converges; the sweep point
+    reports both attempts, their summed iterations, and the converged energy."""
+    capped = ocp.SwingProblem(model, targets, ocp.SwingSettings(mesh_intervals=30, warm_start_max_iterations=1),
+                              friction_range=(0.0, 5.0))
+    result, (attempts, iterations, seconds) = ocp.solve_fixed_friction(capped, 1.4, fixed_solution)
+    assert result.converged and attempts == 2
+    assert iterations == 1 + result.solution.iterations and seconds > result.solution.solve_time_s
+    without_cold = ocp.solve_fixed_friction(capped, 1.4, fixed_solution, cold_fallback=False)
+    # without a cold retry (the feasibility search) the warm start keeps the full limit
+    assert without_cold[0].converged and without_cold[1][0] == 1
+    assert without_cold[1][1] == without_cold[0].solution.iterations > 1
+
+
 # ----------------------------------------------------------------------------- no early full extension
 def _targets_with_knee_curve(targets, time, knee):
     return replace(targets, measured={"time_s": np.asarray(time), "knee_flexion_rad": np.asarray(knee)})
@@ -374,7 +388,7 @@ def test_no_early_extension_is_off_at_zero_margin_and_for_minimum_time(model, ta
 
 
 @pytest.mark.parametrize("changes", [{"early_extension_margin_deg": -1.0}, {"early_extension_margin_deg": 45.0},
-                                     {"early_extension_smoothing_s": 0.0}])
+                                     {"early_extension_smoothing_s": 0.0}, {"warm_start_max_iterations": 0}])
 def test_bad_early_extension_settings_are_refused(changes):
     with pytest.raises(InputError) as error:
         ocp.validate_settings(ocp.SwingSettings(**changes))
