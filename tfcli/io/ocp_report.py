@@ -37,6 +37,21 @@ def _header(command: str, subject_id: str, hashes: dict[str, str] | None) -> dic
     return {"tfswing_version": __version__, "command": command, "subject": subject_id, "inputs": dict(hashes or {})}
 
 
+def _finish(document: dict[str, Any], result, context: dict[str, Any]) -> dict[str, Any]:
+    """The part both problem reports share (smoothing, size, constraints, targets, settings,
+    notes), then the caller's context."""
+    document.update({
+        "smoothing": result.smoothing,
+        "problem_size": result.problem_size,
+        "path_constraints": result.path_constraints,
+        "targets": result.targets.to_dict(),
+        "settings": result.settings.to_dict(),
+        "notes": list(result.notes) + list(context.pop("notes", [])),
+    })
+    document.update(context)
+    return document
+
+
 # ----------------------------------------------------------------------------- friction
 def friction_document(result, subject_id: str, hashes=None, context: dict | None = None) -> dict[str, Any]:
     """The friction.yaml mapping (SI, unit in the key)."""
@@ -70,15 +85,8 @@ def friction_document(result, subject_id: str, hashes=None, context: dict | None
         "sweep": {"points": sum(1 for p in result.sweep if p.kind == "sweep"),
                   "feasible": sum(1 for p in result.sweep if p.kind == "sweep" and p.feasible),
                   "feasibility_probes": sum(1 for p in result.sweep if p.kind == "feasibility")},
-        "smoothing": result.smoothing,
-        "problem_size": result.problem_size,
-        "path_constraints": result.path_constraints,
-        "targets": result.targets.to_dict(),
-        "settings": result.settings.to_dict(),
-        "notes": list(result.notes) + list(context.pop("notes", [])),
     })
-    document.update(context)
-    return document
+    return _finish(document, result, context)
 
 
 def sweep_table(result) -> dict[str, list]:
@@ -244,15 +252,8 @@ def min_swing_document(result, model, subject_id: str, hashes=None, context: dic
         "objective": {"terms": "t_f + w·∫Σu² dt", "regularization_weight": result.settings.regularization_weight,
                       "regularization_value": _number(optimum.solution.objective_terms["regularization"]) if optimum else None},
         "base_time_scaling": result.settings.base_time_scaling,
-        "smoothing": result.smoothing,
-        "problem_size": result.problem_size,
-        "path_constraints": result.path_constraints,
-        "targets": result.targets.to_dict(),
-        "settings": result.settings.to_dict(),
-        "notes": list(result.notes) + list(context.pop("notes", [])),
     })
-    document.update(context)
-    return document
+    return _finish(document, result, context)
 
 
 def write_min_swing_report(folder: Path | str, subject_id: str, result, model, hashes=None, context: dict | None = None,
