@@ -563,11 +563,31 @@ class SweepPoint:
     kind: str = "sweep"  # "sweep" | "feasibility"
 
 
-@dataclass
-class FrictionResult:
-    """Everything ``optimise-friction`` found."""
+@dataclass(kw_only=True)
+class ProblemRecord:
+    """What every optimal-control command reports besides its answer: the targets and
+    settings it solved with, smoothing widths, timings, NLP size, notes, path constraints."""
 
     optimum: SwingSolution | None
+    targets: SwingTargets
+    settings: SwingSettings
+    smoothing: dict[str, Any]
+    build_time_s: float
+    total_time_s: float
+    problem_size: dict[str, int]
+    notes: list[str] = field(default_factory=list)
+    path_constraints: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def converged(self) -> bool:
+        """True when the best start converged (IPOPT and re-simulation)."""
+        return self.optimum is not None and self.optimum.converged
+
+
+@dataclass(kw_only=True)
+class FrictionResult(ProblemRecord):
+    """Everything ``optimise-friction`` found."""
+
     multistart: MultiStart
     sweep: list[SweepPoint]
     friction_range_Nm: tuple[float, float]
@@ -577,19 +597,6 @@ class FrictionResult:
     max_feasible_friction_Nm: float | None
     max_feasible_note: str
     energy_at_max_feasible_J: float | None
-    targets: SwingTargets
-    settings: SwingSettings
-    smoothing: dict[str, Any]
-    build_time_s: float
-    total_time_s: float
-    problem_size: dict[str, int]
-    notes: list[str] = field(default_factory=list)
-    path_constraints: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def converged(self) -> bool:
-        """True when the best free-friction start converged (IPOPT and re-simulation)."""
-        return self.optimum is not None and self.optimum.converged
 
     @property
     def energy_increase_at_max_feasible(self) -> float | None:
@@ -599,30 +606,16 @@ class FrictionResult:
         return self.energy_at_max_feasible_J / self.optimum.energy_J - 1.0
 
 
-@dataclass
-class MinSwingResult:
+@dataclass(kw_only=True)
+class MinSwingResult(ProblemRecord):
     """Everything ``min-swing`` found."""
 
-    optimum: SwingSolution | None
     multistart: MultiStart
     normal: SwingSolution | None
     friction_Nm: float
     peak_force_ratios: dict[str, float]
     group_peak_force_ratios: dict[str, float]
     braking: dict[str, Any]
-    targets: SwingTargets
-    settings: SwingSettings
-    smoothing: dict[str, Any]
-    build_time_s: float
-    total_time_s: float
-    problem_size: dict[str, int]
-    notes: list[str] = field(default_factory=list)
-    path_constraints: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def converged(self) -> bool:
-        """True when the best minimum-time start converged (IPOPT and re-simulation)."""
-        return self.optimum is not None and self.optimum.converged
 
 
 # =============================================================================== the problem
@@ -1353,9 +1346,12 @@ def optimise_friction(model, targets: SwingTargets, settings: SwingSettings | No
             notes.append(f"the optimal friction {optimum.friction_Nm:.3f} N·m sits on the {on_bound} bound of the range "
                          f"[{low:g}, {high:g}] N·m: the true optimum may lie outside it")
     total = _time.perf_counter() - clock
-    return FrictionResult(optimum, multistart, sweep, (float(low), float(high)), band, band_open, on_bound, max_feasible,
-                          max_note, max_energy, targets, settings, smoothing_widths(model, settings), build, total, size, notes,
-                          problem.path_constraint_summary())
+    return FrictionResult(
+        optimum=optimum, multistart=multistart, sweep=sweep, friction_range_Nm=(float(low), float(high)), band_1pct_Nm=band,
+        band_open=band_open, optimum_on_bound=on_bound, max_feasible_friction_Nm=max_feasible, max_feasible_note=max_note,
+        energy_at_max_feasible_J=max_energy, targets=targets, settings=settings, smoothing=smoothing_widths(model, settings),
+        build_time_s=build, total_time_s=total, problem_size=size, notes=notes,
+        path_constraints=problem.path_constraint_summary())
 
 
 # =============================================================================== min swing
@@ -1465,10 +1461,12 @@ def min_swing(model, targets: SwingTargets, settings: SwingSettings | None = Non
     if optimum is not None:
         braking = flexor_braking(optimum, model, settings)
     total = _time.perf_counter() - clock
-    return MinSwingResult(optimum, multistart, normal, friction, ratios, group_ratios, braking, targets, settings,
-                          smoothing_widths(model, settings), build, total, size, notes,
-                          {"min_swing": fast_problem.path_constraint_summary(),
-                           "normal_swing": normal_problem.path_constraint_summary()})
+    return MinSwingResult(
+        optimum=optimum, multistart=multistart, normal=normal, friction_Nm=friction, peak_force_ratios=ratios,
+        group_peak_force_ratios=group_ratios, braking=braking, targets=targets, settings=settings,
+        smoothing=smoothing_widths(model, settings), build_time_s=build, total_time_s=total, problem_size=size, notes=notes,
+        path_constraints={"min_swing": fast_problem.path_constraint_summary(),
+                          "normal_swing": normal_problem.path_constraint_summary()})
 
 
 def raise_if_not_converged(result: FrictionResult | MinSwingResult, what: str) -> None:
