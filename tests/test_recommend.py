@@ -198,3 +198,29 @@ def test_the_samples_are_shared_with_a_forked_worker():
 
     pids = SharedWork(_pid_after_a_pause, range(8), workers=2).finish()
     assert len(pids) == 8 and os.getpid() in pids and len(set(pids)) == 2
+
+
+def test_the_samples_are_truncated_to_the_bounds_not_clipped_onto_them():
+    """A Gaussian input N(0, 1) with its lower bound at −0.62 SD (TF02's rectus femoris fibre
+    length): clipping put 27 % of the samples on the bound. Truncated (redrawn), none lies on
+    it, and the mean is the truncated normal's, φ(α)/(1 − Φ(α)) = 0.514 for α = −0.62
+    (4000 seeded draws: standard error 0.013; tolerance 0.04)."""
+    from tfcli.ocp.sensitivity import InputDirection
+    from tfcli.study.uncertainty import UncertainInputs
+
+    alpha = -0.62
+    inputs = UncertainInputs(
+        directions=[InputDirection("fit: x", "-", 1.0, kind="fit parameter")],
+        covariance=np.eye(1),
+        fit_factor=np.eye(1),
+        own_sd=np.zeros(0),
+        target_factor=np.zeros((0, 0)),
+        amount_bounds=[(alpha, math.inf)],
+        sources={},
+    )
+    draws = inputs.sample(4000, np.random.default_rng(11))[:, 0]
+    assert draws.min() > alpha
+    assert np.mean(draws <= alpha + 1e-12) == 0.0
+    density = math.exp(-0.5 * alpha**2) / math.sqrt(2 * math.pi)
+    expected = density / (1 - 0.5 * (1 + math.erf(alpha / math.sqrt(2))))
+    assert abs(draws.mean() - expected) < 0.04

@@ -283,3 +283,37 @@ def test_the_objectives_table_has_every_term_and_their_optima_differ_as_the_cost
     umberger = next(r for r in results if r.name == "metabolic_umberger").result
     low, high = umberger.band_1pct_Nm
     assert low <= optima["metabolic"] <= high
+
+
+def test_a_sample_whose_model_cannot_make_the_swing_is_rejected_not_counted_as_a_failure(
+    problem, optimum, model
+):
+    """The rectus femoris with 30 % of its optimal fibre length cannot stretch through the
+    measured knee flexion (TF02's failing samples had it at the fit's lower bound): IPOPT
+    finds the free-friction problem infeasible warm and cold, so the sample is 'infeasible'
+    and no minimum swing is solved for it. At 50 % the same model still makes the swing."""
+    length = _muscle(model, "rectus_femoris").optimal_fiber_length_m
+    direction = sensitivity.InputDirection(
+        "l0 rectus femoris",
+        "m",
+        0.05 * length,
+        (("rectus_femoris", "optimal_fiber_length_m", 1.0),),
+    )
+    records = {
+        share: uncertainty._solve_sample(
+            problem,
+            optimum,
+            problem,
+            optimum,
+            1.0,
+            [direction],
+            0,
+            np.array([-(1 - share) * length]),
+        )
+        for share in (0.5, 0.3)
+    }
+    assert records[0.5].friction_converged and records[0.5].status != "infeasible"
+    rejected = records[0.3]
+    assert rejected.status == "infeasible", rejected.note
+    assert rejected.friction_attempts == 2 and "Infeasible" in rejected.note
+    assert rejected.min_swing_attempts == 0 and math.isnan(rejected.min_swing_s)

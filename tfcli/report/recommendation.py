@@ -133,11 +133,18 @@ def recommendation_document(study, head: dict[str, Any]) -> dict[str, Any]:
                 "partly_converged": statuses.count("partly converged"),
                 "not_converged": statuses.count("not converged"),
                 "invalid_inputs": statuses.count("invalid inputs"),
+                "infeasible": statuses.count("infeasible"),
+                "rejection": (
+                    "a sample whose free-friction problem IPOPT finds infeasible from the warm"
+                    " and the cold start is rejected: its model cannot perform the measured"
+                    " swing at any friction (no minimum swing is solved for it)"
+                ),
                 "method": (
                     "seeded Monte-Carlo sampling (numpy default_rng(seed)) of the fit parameters"
-                    " N(estimate, covariance scaled to the reported SDs) clipped to the fit's"
+                    " N(estimate, covariance scaled to the reported SDs) truncated to the fit's"
                     " bounds, each muscle's own part N(0, SD²), the targets as a Gaussian with"
-                    " the swings' sample covariance; each sample the nominal NLP with its"
+                    " the swings' sample covariance (the whole redrawn where outside the"
+                    " bounds); each sample the nominal NLP with its"
                     " bounds, warm-started from the nominal optimum (cold retry), re-simulated"
                     " with its own model"
                 ),

@@ -14,12 +14,18 @@ Issue 15 item 1, a workflow of a case (no click, no writing). What is uncertain:
   velocity of each normal-speed swing: their trial-to-trial covariance (n swings, ddof 1).
 
 **Seeded Monte-Carlo sampling, warm-started from the nominal optimum** (not sigma points): θ
-from N(θ̂, C) clipped to the fit's bounds, each muscle's own part from N(0, s²), the targets
-as ȳ + Σ_j ξ_j (y_j − ȳ)/√(n − 1) with ξ ~ N(0, I_n) — a Gaussian with the swings' sample
-covariance (n − 1 directions: combinations of the measured swings, never an unmeasured
-pattern of states). Each sample is the nominal NLP with that sample's bounds (``NlpInputs``,
-``tfcli.ocp.sensitivity``), solved warm for the free-friction optimum and for the minimum
-swing at the subject's friction setting, and re-simulated with the sample's own model. Why
+from N(θ̂, C), each muscle's own part from N(0, s²), the targets as ȳ + Σ_j ξ_j (y_j − ȳ)/√(n − 1)
+with ξ ~ N(0, I_n) — a Gaussian with the swings' sample covariance (n − 1 directions:
+combinations of the measured swings, never an unmeasured pattern of states) — all truncated
+to the fit's bounds (redrawn, not clipped). Each sample is the nominal NLP with that sample's
+bounds (``NlpInputs``, ``tfcli.ocp.sensitivity``), solved warm for the free-friction optimum
+and for the minimum swing at the subject's friction setting, and re-simulated with the
+sample's own model. A sample whose free-friction problem IPOPT finds infeasible from the warm
+and the cold start is **rejected**: its model cannot perform the swing the subject was
+measured making, at any friction, so the measurement rules its inputs out (the intervals are
+conditional on the measured swing — the information a fit of isometric curves alone lacks;
+TF02's undetermined rectus femoris fibre length is where this bites). Rejected samples are
+counted apart from samples the solver failed on, which would bias the intervals. Why
 not sigma points: 2n + 1 = 51 solves for TF01's 25 inputs would exceed the time bar, the
 optimum has kinks where constraints become active (a quadratic fit through sigma points
 smooths them out), and a sample with no converged swing is information (counted and
@@ -60,6 +66,8 @@ CHECK_TOLERANCE = 0.02  # the NLP sensitivity agrees with the re-solves within 2
 OWN_PART_MIN_SHARE = 0.1
 # a sampled Hill parameter never drops below this share of its nominal value
 MIN_VALUE_SHARE = 0.3
+# a draw outside the bounds is drawn again at most this many times (then clipped)
+TRUNCATION_ROUNDS = 100
 
 # the measured targets: (SwingTargets field, label, unit, per-swing value)
 TARGETS = (
@@ -132,9 +140,9 @@ class UncertainInputs:
 
     ``directions``: one ``InputDirection`` per input (fit parameters, muscles' own parts,
     targets), in the order of ``covariance`` (of the input amounts, about the nominal values).
-    Sampling: the fit block from ``fit_factor`` (C = FFᵀ) with each amount clipped to
-    ``amount_bounds``, the own parts independent, the targets from ``target_factor`` (one
-    column per measured swing).
+    Sampling: the fit block from ``fit_factor`` (C = FFᵀ), the own parts independent, the
+    targets from ``target_factor`` (one column per measured swing), the whole truncated to
+    ``amount_bounds`` (``sample``).
     """
 
     directions: list[Any]
@@ -152,7 +160,24 @@ class UncertainInputs:
         return self.fit_factor.shape[0], self.own_sd.size, self.target_factor.shape[0]
 
     def sample(self, count: int, rng: np.random.Generator) -> np.ndarray:
-        """``count`` draws of the input amounts (count × inputs), seeded by ``rng``."""
+        """``count`` draws of the input amounts (count × inputs), seeded by ``rng``: the joint
+        Gaussian truncated to ``amount_bounds`` — a draw with any amount outside its bounds is
+        drawn again (``TRUNCATION_ROUNDS`` rounds at most, then clipped). Clipping instead
+        would pile the Gaussian's tail onto the bound: a fit parameter 0.62 of its SDs above
+        its lower bound (TF02's rectus femoris fibre length, 2.4 cm there) would sit exactly
+        at it in 27 % of the samples."""
+        low = np.array([b[0] for b in self.amount_bounds])
+        high = np.array([b[1] for b in self.amount_bounds])
+        draws = self._gaussian(count, rng)
+        for _ in range(TRUNCATION_ROUNDS):
+            outside = np.nonzero(np.any((draws < low) | (draws > high), axis=1))[0]
+            if outside.size == 0:
+                break
+            draws[outside] = self._gaussian(outside.size, rng)
+        return np.clip(draws, low, high)
+
+    def _gaussian(self, count: int, rng: np.random.Generator) -> np.ndarray:
+        """``count`` draws of the untruncated joint Gaussian (class docstring)."""
         k, e, t = self.counts
         draws = np.zeros((count, k + e + t))
         if k:
@@ -164,9 +189,7 @@ class UncertainInputs:
         if t:
             columns = self.target_factor.shape[1]
             draws[:, k + e :] = rng.standard_normal((count, columns)) @ self.target_factor.T
-        low = np.array([b[0] for b in self.amount_bounds])
-        high = np.array([b[1] for b in self.amount_bounds])
-        return np.clip(draws, low, high)
+        return draws
 
 
 def _psd_factor(matrix: np.ndarray) -> np.ndarray:
@@ -322,7 +345,8 @@ class SampleRecord:
 
     index: int
     amounts: np.ndarray
-    status: str  # "converged" | "partly converged" | "not converged" | "invalid inputs"
+    # "converged" | "partly converged" | "not converged" | "infeasible" | "invalid inputs"
+    status: str
     friction_Nm: float = math.nan
     criterion: float = math.nan
     energy_J: float = math.nan
@@ -362,6 +386,12 @@ def _solve_sample(problem, optimum, fast, fastest, friction_Nm, directions, inde
         record.energy_J = result.energy_J
     else:
         record.note = f"friction: {result.failure_reason()}"
+        if "Infeasible" in result.solution.return_status:
+            # warm and cold: this sample's model cannot perform the measured swing at any
+            # friction — the measurement rules it out, for the minimum swing as well
+            record.status = "infeasible"
+            record.cpu_s = time.process_time() - clock
+            return record
     if perturbed_fast is not None:
         solved = solve_perturbed(
             fast, fastest, perturbed_fast, friction=friction_Nm, label=f"sample {index + 1}"
@@ -652,7 +682,15 @@ def recommend(
     share = (
         float(np.mean([low - 1e-9 <= f <= high + 1e-9 for f in frictions])) if frictions else None
     )
-    failed = sum(1 for r in records if r.status != "converged")
+    rejected = sum(1 for r in records if r.status == "infeasible")
+    failed = sum(1 for r in records if r.status not in ("converged", "infeasible"))
+    if rejected:
+        notes.append(
+            f"{rejected} of {samples} samples rejected: with their fitted parameters and targets"
+            " the model cannot perform the measured swing at any friction (IPOPT: infeasible"
+            " from the warm and the cold start); the intervals are those of the samples that"
+            " can — the measured swing rules the others out"
+        )
     if failed:
         notes.append(
             f"{failed} of {samples} samples without a converged solution (left out of the"
