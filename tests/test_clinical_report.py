@@ -197,6 +197,22 @@ def test_the_recommendations_interval_share_and_most_sensitive_input_reach_the_p
     assert row.interval_Nm == known.INTERVAL_NM
 
 
+def test_samples_the_measured_swing_ruled_out_are_said_in_plain_words(tmp_path):
+    from dataclasses import replace
+
+    from tfcli.report.clinical import uncertainty_sentences
+
+    found = facts(tmp_path, recommendation=True)
+    sentences, computed = uncertainty_sentences(found.recommendation)
+    assert computed and not any("ruled out" in s for s in sentences)
+    rejected = replace(found.recommendation, samples_rejected=3)
+    sentences, computed = uncertainty_sentences(rejected)
+    assert computed and (
+        "3 of the 16 samples were ruled out: with their muscle values the model cannot make the"
+        " swing this person was measured making." in sentences
+    )
+
+
 def test_without_recommendation_yaml_the_page_says_the_interval_was_not_computed(tmp_path):
     found = facts(tmp_path)
     assert found.recommendation is None and found.friction_interval_Nm is None

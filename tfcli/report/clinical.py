@@ -223,6 +223,7 @@ class RecommendationFacts:
     friction_sensitive: SensitiveInput | None
     min_swing_sensitive: SensitiveInput | None
     notes: tuple[str, ...] = ()
+    samples_rejected: int | None = None  # the measured swing ruled their inputs out
 
 
 @dataclass(frozen=True)
@@ -500,6 +501,7 @@ def _recommendation_facts(document: dict) -> RecommendationFacts:
         friction_sensitive=top("optimal_friction"),
         min_swing_sensitive=top("min_swing"),
         notes=tuple(str(n) for n in document.get("notes") or ()),
+        samples_rejected=_int(samples.get("infeasible")) if isinstance(samples, Mapping) else None,
     )
 
 
@@ -739,6 +741,12 @@ def uncertainty_sentences(
     if recommendation.share_in_band is not None:
         sentence += f"; {100 * recommendation.share_in_band:.0f} % of them lie in the 1 % band"
     sentences = [sentence + "."]
+    if recommendation.samples_rejected:
+        sentences.append(
+            f"{recommendation.samples_rejected} of the {recommendation.samples_requested or 0}"
+            " samples were ruled out: with their muscle values the model cannot make the"
+            " swing this person was measured making."
+        )
     sensitive = sensitivity_sentence(recommendation.friction_sensitive, "N·m", 2)
     if sensitive:
         sentences.append(sensitive[0].upper() + sensitive[1:] + ".")
