@@ -559,8 +559,15 @@ def recommend(
     False leaves the minimum swing out (the friction only). Raises ``ComputationError`` when
     the nominal optimum does not converge."""
     from tfcli.ocp import sensitivity
-    from tfcli.ocp.friction import solve_fixed_friction, sweep_workers_default
-    from tfcli.ocp.swing import TIME_SCALE, NlpInputs, SwingProblem, as_reporter, primal_guess
+    from tfcli.ocp.friction import sweep_workers_default
+    from tfcli.ocp.swing import (
+        TIME_SCALE,
+        NlpInputs,
+        SwingProblem,
+        as_reporter,
+        multistart_of,
+        primal_guess,
+    )
     from tfcli.study.swing import prepare_swing, swing_settings
 
     check_options(samples, starts, mesh)
@@ -589,7 +596,8 @@ def recommend(
         f" {problem.functions_note}",
         "build",
     )
-    multistart = problem.multistart(starts, seed, progress=report, label="start")
+    parallel = sweep_workers_default() if workers is None else int(workers)
+    multistart = problem.multistart(starts, seed, progress=report, label="start", workers=parallel)
     optimum = multistart.best
     if optimum is None:
         reasons = [
@@ -607,18 +615,6 @@ def recommend(
     lap("prepare, build, nominal friction optimum")
     if min_swing:
         report(f"minimum swing at the friction setting {friction_setting:g} N·m", "min-swing")
-        # the normal-speed swing at the setting only starts the minimum-time solve: no check
-        normal = problem.evaluate(
-            problem.collocation.solve(
-                optimum.solution,
-                parameter_values={"friction_Nm": friction_setting},
-                max_iterations=settings.warm_start_max_iterations,
-            ),
-            label="normal",
-            resimulate=False,
-        )
-        if not normal.ipopt_success:
-            normal, _ = solve_fixed_friction(problem, friction_setting, optimum, label="normal")
         fast = SwingProblem(
             model,
             targets,
@@ -628,11 +624,22 @@ def recommend(
             name="recommend_min_swing",
             inputs=nlp,
         )
-        first = primal_guess(normal.solution) if normal.ipopt_success else None
-        if first is not None and fast.scaled_base:
+        # two starts on both cores: the free-friction optimum's trajectory and the default
+        # guess. Neither alone finds the shortest swing on both bundled amputees (TF01: 0.379
+        # vs 0.411 s, TF02: 0.408 vs 0.399 s; tfswing min-swing finds 0.377 and 0.399 s)
+        _ = fast.collocation  # built before a worker is forked (both share it)
+        first = primal_guess(optimum.solution)
+        if fast.scaled_base:
             first.parameters[TIME_SCALE] = 1.0
-        fastest = fast.multistart(
-            1, seed, friction=friction_setting, first_guess=first, label="min-swing start"
+        fastest = multistart_of(
+            fast.solve_starts(
+                [first, fast.guess(friction=friction_setting)],
+                friction_setting,
+                report,
+                "min-swing start",
+                workers=parallel,
+            ),
+            seed,
         ).best
         if fastest is not None:
             fastest = _polished(fast, fastest, friction_setting)
@@ -651,7 +658,7 @@ def recommend(
         fast=fast,
         fastest=fastest,
         friction_Nm=friction_setting,
-        workers=sweep_workers_default() if workers is None else int(workers),
+        workers=parallel,
         progress=report,
     )
     lap("nominal minimum swing")
