@@ -3,7 +3,7 @@
 The collocation layer's per-point kernels (the point function, its reverse derivative, its
 Jacobian and its Hessian, the report integrands) are SX functions evaluated at every
 collocation point on every IPOPT iteration; CasADi's virtual machine interprets them one
-scalar operation at a time. Generated C compiled with ``gcc -O0`` evaluates the same
+scalar operation at a time. Generated C compiled with ``gcc -O1`` evaluates the same
 operations in the same order, about 4× faster (measured on the development model, see
 ``docs/optimal_control.md``), with results equal to round-off.
 
@@ -31,7 +31,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
-FLAGS = ("-O0", "-fPIC", "-shared")  # -O0: 3 s to compile, as fast as -O1 (measured)
+# -O1: the NLP functions take half the time of -O0's (TF01 0.65 → 0.34 s, TF02's recommend
+# NLP 1.15 → 0.56 s per cold solve; the solve 21–26 % less CPU) for a 2–3× longer first
+# compile (6 and 13.5 s); -O2 is no faster than -O1 and compiles longer (docs/optimal_control.md)
+FLAGS = ("-O1", "-fPIC", "-shared")
 VM = "CasADi virtual machine"
 
 
