@@ -739,3 +739,15 @@ def test_no_cache_compiles_privately_and_a_broken_compiler_falls_back(tmp_path, 
     assert not fallback.compiled.compiled
     assert "compilation failed: broken: cannot compile" in fallback.compiled.note
     assert fallback.solve().success
+
+
+def test_gccs_memory_flags_only_for_gcc(monkeypatch):
+    """GCC gets its garbage-collector parameters (lower peak memory of the first compile);
+    clang, which may stand behind ``cc``, gets the plain flags; both are fingerprinted."""
+    from tfcli.ocp import compiled
+
+    monkeypatch.setitem(compiled._VERSIONS, "/x/gcc", "gcc (Debian 12.2.0-14) 12.2.0")
+    monkeypatch.setitem(compiled._VERSIONS, "/x/cc", "Debian clang version 14.0.6")
+    assert compiled.compiler_flags("/x/gcc") == compiled.FLAGS + compiled.GCC_MEMORY_FLAGS
+    assert compiled.compiler_flags("/x/cc") == compiled.FLAGS
+    assert compiled.FLAGS[0] == "-O1"

@@ -35,6 +35,9 @@ from typing import Any, Sequence
 # NLP 1.15 → 0.56 s per cold solve; the solve 21–26 % less CPU) for a 2–3× longer first
 # compile (6 and 13.5 s); -O2 is no faster than -O1 and compiles longer (docs/optimal_control.md)
 FLAGS = ("-O1", "-fPIC", "-shared")
+# GCC's garbage collector collects more often: its peak memory compiling TF02's recommend
+# NLP at -O1 drops from 292 to 236 MB (the command's 300 MB bar), in the same 11 s
+GCC_MEMORY_FLAGS = ("--param=ggc-min-expand=20", "--param=ggc-min-heapsize=32768")
 VM = "CasADi virtual machine"
 
 
@@ -81,6 +84,13 @@ def find_compiler(compiler: str | None = None) -> str | None:
 
 
 _VERSIONS: dict[str, str] = {}
+
+
+def compiler_flags(compiler: str) -> tuple[str, ...]:
+    """``FLAGS``, and with GCC (not clang, whose ``cc`` may stand in) ``GCC_MEMORY_FLAGS``."""
+    version = _compiler_version(compiler).lower()
+    gcc = ("gcc" in version or "free software foundation" in version) and "clang" not in version
+    return FLAGS + GCC_MEMORY_FLAGS if gcc else FLAGS
 
 
 def _compiler_version(compiler: str) -> str:
@@ -135,8 +145,9 @@ def compile_functions(
     for function in functions:
         generator.add(function)
     source = generator.dump()
+    flags = compiler_flags(found)
     fingerprint = hashlib.sha256(
-        "\n".join([ca.__version__, _compiler_version(found), " ".join(FLAGS), source]).encode()
+        "\n".join([ca.__version__, _compiler_version(found), " ".join(flags), source]).encode()
     ).hexdigest()
     target_folder = Path(folder) if folder is not None else cache_folder()
     if not use_cache:
@@ -151,7 +162,7 @@ def compile_functions(
                 source_file.write_text(source)
                 built = Path(work) / "library.so"
                 result = subprocess.run(
-                    [found, *FLAGS, "-o", str(built), str(source_file), "-lm"],
+                    [found, *flags, "-o", str(built), str(source_file), "-lm"],
                     capture_output=True,
                     text=True,
                     timeout=600,
