@@ -37,7 +37,6 @@ compare CPU seconds and iterations then.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import os
 import resource
@@ -55,12 +54,11 @@ ROWS: list[tuple[str, str, float, float, int | None, float, str]] = []
 
 
 def _reference_model():
-    spec = importlib.util.spec_from_file_location(
-        "tfswing_reference_model", DATA / "reference_model.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    """The development model, loaded by the tests' one loader (``tests/development_model.py``)."""
+    sys.path.insert(0, str(REPO / "tests"))
+    from development_model import reference
+
+    return reference
 
 
 def resident_MB() -> float:

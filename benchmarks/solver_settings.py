@@ -29,7 +29,6 @@ solve CPU time, re-simulation verdict. The machine's load is printed with the ta
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import os
 import sys
@@ -40,16 +39,14 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-DATA = REPO / "tests" / "data" / "moco_reference"
 
 
 def _reference_model():
-    spec = importlib.util.spec_from_file_location(
-        "tfswing_reference_model", DATA / "reference_model.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    """The development model, loaded by the tests' one loader (``tests/development_model.py``)."""
+    sys.path.insert(0, str(REPO / "tests"))
+    from development_model import reference
+
+    return reference
 
 
 def problems(reference):

@@ -290,8 +290,9 @@ def test_a_sample_whose_model_cannot_make_the_swing_is_rejected_not_counted_as_a
 ):
     """The rectus femoris with 30 % of its optimal fibre length cannot stretch through the
     measured knee flexion (TF02's failing samples had it at the fit's lower bound): IPOPT
-    finds the free-friction problem infeasible warm and cold, so the sample is 'infeasible'
-    and no minimum swing is solved for it. At 50 % the same model still makes the swing."""
+    finds the free-friction problem infeasible after the warm start failed, so the sample is
+    'infeasible' and no minimum swing is solved for it. At 50 % the same model still makes
+    the swing."""
     length = _muscle(model, "rectus_femoris").optimal_fiber_length_m
     direction = sensitivity.InputDirection(
         "l0 rectus femoris",

@@ -84,7 +84,7 @@ def recommend(
     click.echo(f"  1 % band            {band.band_Nm[0]:.2f}–{band.band_Nm[1]:.2f} N·m{suffix}")
     interval = study.friction_interval
     if interval is not None:
-        rejected = sum(1 for r in study.records if r.status == "infeasible")
+        rejected = study.rejected_samples
         click.echo(
             f"  5–95 % interval     {interval.low:.2f}–{interval.high:.2f} N·m (median"
             f" {interval.median:.2f}; {interval.samples} of {study.samples_requested} samples"

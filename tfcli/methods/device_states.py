@@ -7,6 +7,19 @@ from __future__ import annotations
 import numpy as np
 
 
+def knee_splines(time_s, knee_rad, knee_velocity_rad_s=None):
+    """(θk(t), θ̇k(t)) as cubic splines through the samples [rad, rad/s]; with
+    ``knee_velocity_rad_s`` None the rate is the angle spline's derivative (so the two stay
+    consistent)."""
+    from scipy.interpolate import CubicSpline
+
+    time_s = np.asarray(time_s, float)
+    angle = CubicSpline(time_s, np.asarray(knee_rad, float))
+    if knee_velocity_rad_s is None:
+        return angle, angle.derivative()
+    return angle, CubicSpline(time_s, np.asarray(knee_velocity_rad_s, float))
+
+
 def device_states_along(
     device,
     time_s,
@@ -19,19 +32,13 @@ def device_states_along(
     atol,
 ) -> tuple[list[np.ndarray] | None, str]:
     """ṡ = f_device(θk(t), θ̇k(t), s) from the device's rest state at the first knee angle,
-    with θk, θ̇k cubic splines through the samples (``knee_velocity_rad_s`` None: the angle
-    spline's derivative), output at ``time_s`` (scipy ``solve_ivp`` with ``method``, ``rtol``,
-    ``atol``). Returns (one array per state, "") or (None, the integrator's message)."""
+    with θk, θ̇k the splines of ``knee_splines``, output at ``time_s`` (scipy ``solve_ivp``
+    with ``method``, ``rtol``, ``atol``). Returns (one array per state, "") or (None, the
+    integrator's message)."""
     from scipy.integrate import solve_ivp
-    from scipy.interpolate import CubicSpline
 
     time_s = np.asarray(time_s, float)
-    angle = CubicSpline(time_s, np.asarray(knee_rad, float))
-    rate = (
-        angle.derivative()
-        if knee_velocity_rad_s is None
-        else CubicSpline(time_s, np.asarray(knee_velocity_rad_s, float))
-    )
+    angle, rate = knee_splines(time_s, knee_rad, knee_velocity_rad_s)
 
     def rates(t, state):
         derivative = device.state_derivative(

@@ -92,9 +92,7 @@ def cylinder_moment_along(device, motion: KneeMotion) -> np.ndarray:
     (the velocity samples are the spline's, so angle and rate stay consistent) — only the
     device is simulated, not the leg.
     """
-    from scipy.interpolate import CubicSpline
-
-    from tfcli.methods.device_states import device_states_along
+    from tfcli.methods.device_states import device_states_along, knee_splines
 
     pressures, failure = device_states_along(
         device,
@@ -108,12 +106,7 @@ def cylinder_moment_along(device, motion: KneeMotion) -> np.ndarray:
     )
     if pressures is None:
         raise RuntimeError(f"the chamber pressures could not be integrated: {failure}")
-    angle = CubicSpline(motion.time_s, motion.knee_rad)
-    rate = (
-        angle.derivative()
-        if motion.knee_velocity_rad_s is None
-        else CubicSpline(motion.time_s, motion.knee_velocity_rad_s)
-    )
+    angle, rate = knee_splines(motion.time_s, motion.knee_rad, motion.knee_velocity_rad_s)
     moments = [
         device.moment_components(
             float(angle(time)), float(rate(time)), [p[i] for p in pressures], 0.0

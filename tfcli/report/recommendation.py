@@ -133,11 +133,12 @@ def recommendation_document(study, head: dict[str, Any]) -> dict[str, Any]:
                 "partly_converged": statuses.count("partly converged"),
                 "not_converged": statuses.count("not converged"),
                 "invalid_inputs": statuses.count("invalid inputs"),
-                "infeasible": statuses.count("infeasible"),
+                "infeasible": study.rejected_samples,
                 "rejection": (
-                    "a sample whose free-friction problem IPOPT finds infeasible from the warm"
-                    " and the cold start is rejected: its model cannot perform the measured"
-                    " swing at any friction (no minimum swing is solved for it)"
+                    "a sample whose free-friction problem fails from the warm start and which"
+                    " IPOPT then finds infeasible from the cold start is rejected: its model"
+                    " cannot perform the measured swing at any friction (no minimum swing is"
+                    " solved for it)"
                 ),
                 "method": (
                     "seeded Monte-Carlo sampling (numpy default_rng(seed)) of the fit parameters"

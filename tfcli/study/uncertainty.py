@@ -20,16 +20,16 @@ combinations of the measured swings, never an unmeasured pattern of states) — 
 to the fit's bounds (redrawn, not clipped). Each sample is the nominal NLP with that sample's
 bounds (``NlpInputs``, ``tfcli.ocp.sensitivity``), solved warm for the free-friction optimum
 and for the minimum swing at the subject's friction setting, and re-simulated with the
-sample's own model. A sample whose free-friction problem IPOPT finds infeasible from the warm
-and the cold start is **rejected**: its model cannot perform the swing the subject was
-measured making, at any friction, so the measurement rules its inputs out (the intervals are
-conditional on the measured swing — the information a fit of isometric curves alone lacks;
-TF02's undetermined rectus femoris fibre length is where this bites). Rejected samples are
-counted apart from samples the solver failed on, which would bias the intervals. Why
-not sigma points: 2n + 1 = 51 solves for TF01's 25 inputs would exceed the time bar, the
-optimum has kinks where constraints become active (a quadratic fit through sigma points
-smooths them out), and a sample with no converged swing is information (counted and
-reported) that a sigma point cannot give; the Monte-Carlo interval's own sampling error is
+sample's own model. A sample whose free-friction problem fails from the warm start and which
+IPOPT then finds infeasible from the cold start is **rejected**: its model cannot perform the
+swing the subject was measured making, at any friction, so the measurement rules its inputs
+out (the intervals are conditional on the measured swing — the information a fit of
+isometric curves alone lacks; TF02's undetermined rectus femoris fibre length is where this
+bites). Rejected samples are counted apart from samples the solver failed on, which would
+bias the intervals. Why not sigma points: 2n + 1 = 51 solves for TF01's 25 inputs would exceed
+the time bar, the optimum has kinks where constraints become active (a quadratic fit through
+sigma points smooths them out), and a sample with no converged swing is information (counted
+and reported) that a sigma point cannot give; the Monte-Carlo interval's own sampling error is
 stated instead. Samples run on two processes (a forked child shares the built NLP).
 
 **Reported**: the nominal optimum and its 1 % band (root finding on the fixed-friction
@@ -68,6 +68,8 @@ OWN_PART_MIN_SHARE = 0.1
 MIN_VALUE_SHARE = 0.3
 # a draw outside the bounds is drawn again at most this many times (then clipped)
 TRUNCATION_ROUNDS = 100
+# the status of a sample the measured swing rules out (module docstring)
+INFEASIBLE = "infeasible"
 
 # the measured targets: (SwingTargets field, label, unit, per-swing value)
 TARGETS = (
@@ -387,9 +389,10 @@ def _solve_sample(problem, optimum, fast, fastest, friction_Nm, directions, inde
     else:
         record.note = f"friction: {result.failure_reason()}"
         if "Infeasible" in result.solution.return_status:
-            # warm and cold: this sample's model cannot perform the measured swing at any
-            # friction — the measurement rules it out, for the minimum swing as well
-            record.status = "infeasible"
+            # the warm start failed and the cold one ended infeasible: this sample's model
+            # cannot perform the measured swing at any friction — the measurement rules it
+            # out, for the minimum swing as well
+            record.status = INFEASIBLE
             record.cpu_s = time.process_time() - clock
             return record
     if perturbed_fast is not None:
@@ -511,6 +514,11 @@ class RecommendationStudy:
     notes: list[str] = field(default_factory=list)
     cpu_own_s: float = math.nan  # this process alone (≈ the wall time on an idle 2-core machine)
     stage_cpu_s: dict[str, float] = field(default_factory=dict)  # this process, per stage
+
+    @property
+    def rejected_samples(self) -> int:
+        """Samples the measured swing rules out (status ``INFEASIBLE``, module docstring)."""
+        return sum(1 for r in self.records if r.status == INFEASIBLE)
 
     @property
     def converged(self) -> bool:
@@ -689,14 +697,14 @@ def recommend(
     share = (
         float(np.mean([low - 1e-9 <= f <= high + 1e-9 for f in frictions])) if frictions else None
     )
-    rejected = sum(1 for r in records if r.status == "infeasible")
-    failed = sum(1 for r in records if r.status not in ("converged", "infeasible"))
+    rejected = sum(1 for r in records if r.status == INFEASIBLE)
+    failed = sum(1 for r in records if r.status not in ("converged", INFEASIBLE))
     if rejected:
         notes.append(
             f"{rejected} of {samples} samples rejected: with their fitted parameters and targets"
-            " the model cannot perform the measured swing at any friction (IPOPT: infeasible"
-            " from the warm and the cold start); the intervals are those of the samples that"
-            " can — the measured swing rules the others out"
+            " the model cannot perform the measured swing at any friction (the warm start"
+            " failed, and IPOPT found the cold start infeasible); the intervals are those of"
+            " the samples that can — the measured swing rules the others out"
         )
     if failed:
         notes.append(
